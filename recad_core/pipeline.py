@@ -115,11 +115,13 @@ class RecadPipeline:
 
     # --- the pieces ---------------------------------------------------------------------
 
-    def _guidance_set(self, rng: np.random.Generator, at_least: int = 1) -> list[tuple[Direction, Op]]:
-        """A (direction, op) set drawn from the training histogram (with at least n items)."""
-        ok = [i for i, s in enumerate(self._guidance_sets) if len(s) >= at_least]
+    def _guidance_set(self, rng: np.random.Generator, at_least: int = 1,
+                      exactly: int | None = None) -> list[tuple[Direction, Op]]:
+        """A (direction, op) set drawn from the training histogram (with at least, or exactly, n items)."""
+        ok = [i for i, s in enumerate(self._guidance_sets) if (len(s) == exactly if exactly else len(s) >= at_least)]
         if not ok:
-            raise ValidationError(f"the model never saw a part with {at_least} or more extrusions")
+            wanted = f"exactly {exactly}" if exactly else f"{at_least} or more"
+            raise ValidationError(f"the model never saw a part with {wanted} extrusions")
         p = self._guidance_p[ok] / self._guidance_p[ok].sum()
         return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
 
@@ -164,9 +166,11 @@ class RecadPipeline:
     def generate(self, count: int, seed: int = 0, steps: int = 25, sampler: str = "pndm",
                  mode: str = "retrieval", guidance: list[tuple[Direction, Op]] | None = None,
                  boxes: list[ExtrusionBox] | None = None, normalization: Normalization | None = None,
-                 complete: CADModel | None = None, batch_size: int = 256, start: int = 0) -> list[Generated]:
+                 complete: CADModel | None = None, batch_size: int = 256, start: int = 0,
+                 extrusions: int | None = None) -> list[Generated]:
         """Models start .. start+count-1 of `seed`. With `guidance` the number and kinds of
-        extrusions are given; with `boxes` (normalized, plus the normalization back to the
+        extrusions are given; with `extrusions` only their number (the kinds are drawn from
+        the training parts with that many); with `boxes` (normalized, plus the normalization back to the
         user's units) only sketches are generated; with `complete` the given extrusions are
         kept and more are added. Model i draws its noise from (seed, i) alone."""
         if mode not in MODES:
@@ -174,6 +178,8 @@ class RecadPipeline:
         given = boxes if boxes is not None else guidance
         if given is not None and len(given) > self.n_max:
             raise ValidationError(f"{len(given)} extrusions asked for, this model handles at most {self.n_max}")
+        if extrusions is not None and not 1 <= extrusions <= self.n_max:
+            raise ValidationError(f"{extrusions} extrusions asked for; this model makes 1 to {self.n_max}")
         if complete is not None and len(complete) >= self.n_max:
             raise ValidationError(f"the partial model already has {len(complete)} extrusions (at most {self.n_max})")
         if complete is not None and normalization is None:
@@ -181,17 +187,18 @@ class RecadPipeline:
         results: list[Generated] = []
         for first in range(start, start + count, batch_size):
             indices = list(range(first, min(first + batch_size, start + count)))
-            results += self._batch(indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete)
+            results += self._batch(indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete,
+                                   extrusions)
         return results
 
-    def _items(self, rng: np.random.Generator, guidance, boxes, fixed) -> list[tuple[Direction, Op]]:
+    def _items(self, rng: np.random.Generator, guidance, boxes, fixed, extrusions) -> list[tuple[Direction, Op]]:
         """The (direction, op) of each extrusion of one model: given, or drawn from the histogram."""
         if boxes is not None:
             return [(x.direction, x.op) for x in boxes]
         if guidance is not None:
             return list(guidance)
         if not fixed:
-            return self._guidance_set(rng)
+            return self._guidance_set(rng, exactly=extrusions)
         items = [(e.box.direction, e.box.op) for e in fixed]
         drawn = self._guidance_set(rng, len(fixed) + 1)  # a whole part with more extrusions
         extra = list(drawn)
@@ -200,7 +207,7 @@ class RecadPipeline:
                 extra.remove(item)
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
-    def _batch(self, indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete):
+    def _batch(self, indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete, extrusions):
         n = len(indices)
         rngs = [np.random.default_rng([seed, i]) for i in indices]
         generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
@@ -210,7 +217,7 @@ class RecadPipeline:
         known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
         known = np.zeros((n, self.n_max), bool)
         for b, rng in enumerate(rngs):
-            items = self._items(rng, guidance, boxes, fixed)
+            items = self._items(rng, guidance, boxes, fixed, extrusions)
             source = [int(i) for i in enc.padded_sources(len(items), self.n_max, rng)]
             sources.append(source)
             guides.append([enc.guidance_vector(*items[i]) for i in source])

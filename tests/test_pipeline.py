@@ -150,3 +150,14 @@ def test_guidance_text_parses_and_rejects_garbage():
 def test_asking_for_more_extrusions_than_the_model_holds_is_refused(pipeline):
     with pytest.raises(ValidationError, match="at most 4"):
         pipeline.generate(1, guidance=parse_guidance(",".join(["z:union"] * 5)))
+
+
+def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pipeline):
+    drawn = [pipeline._guidance_set(np.random.default_rng(i), exactly=2) for i in range(20)]
+    assert {tuple(d) for d in drawn} == {((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)),
+                                         ((Direction.Y, Op.UNION), (Direction.Y, Op.UNION))}
+    assert len(pipeline.generate(3, seed=2, steps=2, extrusions=2)) == 3
+    with pytest.raises(ValidationError, match="exactly 3"):
+        pipeline.generate(1, extrusions=3)
+    with pytest.raises(ValidationError, match="1 to 4"):
+        pipeline.generate(1, extrusions=5)

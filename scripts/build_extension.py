@@ -1,0 +1,144 @@
+"""Build the RECAD Blender extension zip with Blender's own extension tool.
+
+The tool (`blender_ext.py`) ships inside the bpy wheel and needs only the standard library,
+so no Blender executable is needed. The extension's files are staged into a scratch folder
+with the Python dependencies downloaded as wheels for the target Python, the wheel list is
+written into the staged manifest, and the zip is built and then validated.
+
+    python scripts/build_extension.py                 # dist/recad-<version>-linux_x64.zip
+    python scripts/build_extension.py --no-wheels     # dist/recad-<version>-nowheels.zip
+    python scripts/build_extension.py --python 3.13 --torch /path/torch-...-cp313-...whl
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import shutil
+import subprocess
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+#: What the installed extension consists of (everything else in the repo stays out).
+EXTENSION_FILES = ("blender_manifest.toml", "__init__.py", "LICENSE", "recad_blender", "operators", "recad_core")
+#: Blender ships numpy; a second copy in the extension would shadow Blender's own.
+PROVIDED_BY_BLENDER = ("numpy",)
+#: manylinux tags a Linux x86_64 Blender (glibc >= 2.28) can load, newest first.
+LINUX_X64 = ("manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_26_x86_64", "manylinux_2_17_x86_64",
+             "manylinux2014_x86_64", "manylinux_2_5_x86_64", "manylinux1_x86_64", "linux_x86_64")
+
+
+def blender_ext_tool() -> Path:
+    """Blender's extension CLI inside the installed bpy wheel (found without importing bpy)."""
+    spec = importlib.util.find_spec("bpy")
+    if spec is None or spec.origin is None:
+        raise SystemExit("error: the bpy module is not installed; `pip install bpy==5.0.1` provides "
+                         "Blender's extension tool")
+    found = sorted(Path(spec.origin).parent.glob("*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    if not found:
+        raise SystemExit(f"error: no blender_ext.py under {Path(spec.origin).parent}")
+    return found[-1]
+
+
+def requirements(python: str, torch: str | None) -> list[str]:
+    """The core's pinned dependencies; torch as its CPU build (or the given wheel file)."""
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    out = []
+    for dep in deps:
+        name = dep.split("==")[0].strip().lower()
+        if name == "torch":
+            out.append(torch or f"{dep}+cpu")
+        elif name in PROVIDED_BY_BLENDER and python != "3.11":
+            out.append(name)  # resolved only to satisfy the others, then left out; the pin is 3.11's
+        else:
+            out.append(dep)
+    return out
+
+
+def download_wheels(reqs: list[str], python: str, dest: Path, extra_index: str | None) -> list[Path]:
+    """Binary wheels of `reqs` and their dependencies for CPython `python` on Linux x86_64."""
+    tag = python.replace(".", "")
+    cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--only-binary=:all:", "--dest", str(dest),
+           "--python-version", python, "--implementation", "cp", "--abi", f"cp{tag}"]
+    for platform in LINUX_X64:
+        cmd += ["--platform", platform]
+    if extra_index:
+        cmd += ["--extra-index-url", extra_index]
+    result = subprocess.run(cmd + reqs, capture_output=True, text=True)
+    if result.returncode != 0:
+        hint = ("a CPU build of torch for this Python: pass --torch PATH_TO_WHEEL, or --extra-index-url "
+                "https://download.pytorch.org/whl/cpu")
+        errors = [ln for ln in result.stderr.splitlines() if ln.startswith("ERROR")]
+        raise SystemExit("error: pip could not download the wheels\n" + "\n".join(errors) + f"\nneeded: {hint}")
+    return sorted(p for p in dest.glob("*.whl") if p.name.split("-")[0].lower() not in PROVIDED_BY_BLENDER)
+
+
+def manifest_with_wheels(text: str, wheels: list[str]) -> str:
+    """The manifest with a top-level `wheels` list (inserted before the first table)."""
+    lines = text.splitlines()
+    first_table = next(i for i, ln in enumerate(lines) if ln.startswith("["))
+    entry = ["wheels = ["] + [f'  "./wheels/{w}",' for w in wheels] + ["]", ""]
+    return "\n".join(lines[:first_table] + entry + lines[first_table:]) + "\n"
+
+
+def stage(dest: Path, wheels: list[Path]) -> None:
+    for name in EXTENSION_FILES:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        else:
+            shutil.copy2(src, dest / name)
+    if wheels:
+        (dest / "wheels").mkdir()
+        for wheel in wheels:
+            shutil.copy2(wheel, dest / "wheels" / wheel.name)
+        text = (dest / "blender_manifest.toml").read_text()
+        (dest / "blender_manifest.toml").write_text(manifest_with_wheels(text, [w.name for w in wheels]))
+
+
+def run_tool(*args: str) -> None:
+    result = subprocess.run([sys.executable, str(blender_ext_tool()), *args], capture_output=True, text=True)
+    if result.returncode != 0:
+        raise SystemExit(f"error: blender_ext.py {args[0]} failed:\n{result.stdout}{result.stderr}")
+
+
+def build(out: Path, python: str = "3.11", wheels: bool = True, torch: str | None = None,
+          extra_index: str | None = None) -> Path:
+    """Build and validate the zip; returns its path."""
+    version = tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
+    out.mkdir(parents=True, exist_ok=True)
+    suffix = f"linux_x64-py{python.replace('.', '')}" if wheels else "nowheels"
+    target = out / f"recad-{version}-{suffix}.zip"
+    with tempfile.TemporaryDirectory(prefix="recad-ext-") as scratch:
+        scratch = Path(scratch)
+        found: list[Path] = []
+        if wheels:
+            (scratch / "download").mkdir()
+            found = download_wheels(requirements(python, torch), python, scratch / "download", extra_index)
+        (scratch / "recad").mkdir()
+        stage(scratch / "recad", found)
+        run_tool("build", "--source-dir", str(scratch / "recad"), "--output-filepath", str(target))
+    run_tool("validate", str(target))
+    return target
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "dist", help="output folder (default dist/)")
+    parser.add_argument("--python", default="3.11", help="Blender's Python: 3.11 for Blender 4.2-5.0 "
+                        "(tested), 3.13 for Blender 5.1+ (needs --torch)")
+    parser.add_argument("--no-wheels", action="store_true", help="leave the dependencies out (for a "
+                        "Blender whose Python already has them, and for the tests)")
+    parser.add_argument("--torch", help="torch requirement or wheel file (default: the pinned CPU build)")
+    parser.add_argument("--extra-index-url", help="an extra package index for pip (e.g. PyTorch's CPU index)")
+    args = parser.parse_args(argv)
+    path = build(args.out, args.python, not args.no_wheels, args.torch, args.extra_index_url)
+    print(f"{path} ({path.stat().st_size / 2**20:.1f} MiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

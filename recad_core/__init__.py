@@ -1,14 +1,26 @@
 """RECAD core: sketch-and-extrude CAD models with raster sketches (no bpy in here).
 
-Imports stay light: heavy pieces (torch, the learned pipeline) load in their own modules.
+The names below load on first use (PEP 562), so importing the package, or only its error
+types, pulls in no OpenCV, manifold3d or torch.
 """
 
-from .boxes import Direction, ExtrusionBox, Op
-from .errors import ImportSkip, RecadError, RecadFileError, ValidationError
-from .model import CADModel, Extrusion, Normalization
-from .sketch import MODEL_RESOLUTION, Sketch
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = ["CADModel", "Direction", "Extrusion", "ExtrusionBox", "ImportSkip", "MODEL_RESOLUTION",
-           "Normalization", "Op", "RecadError", "RecadFileError", "Sketch", "ValidationError"]
+_EXPORTS = {
+    "Direction": "boxes", "ExtrusionBox": "boxes", "Op": "boxes",
+    "ImportSkip": "errors", "RecadError": "errors", "RecadFileError": "errors", "ValidationError": "errors",
+    "CADModel": "model", "Extrusion": "model", "Normalization": "model",
+    "MODEL_RESOLUTION": "sketch", "Sketch": "sketch",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)

@@ -25,11 +25,16 @@ def to_trimesh(solid: Manifold, normalization: Normalization | None = None) -> t
     return trimesh.Trimesh(verts, np.asarray(mesh.tri_verts, dtype=np.int64), process=False)
 
 
-def mesh_bytes(solid: Manifold, fmt: str, normalization: Normalization | None = None) -> bytes:
+def encode_mesh(mesh: trimesh.Trimesh, fmt: str) -> bytes:
+    """The file bytes of a mesh in one of FORMATS."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown mesh format {fmt!r}; choose one of {', '.join(FORMATS)}")
-    data = to_trimesh(solid, normalization).export(file_type=fmt)
+    data = mesh.export(file_type=fmt)
     return data.encode("utf-8") if isinstance(data, str) else data
+
+
+def mesh_bytes(solid: Manifold, fmt: str, normalization: Normalization | None = None) -> bytes:
+    return encode_mesh(to_trimesh(solid, normalization), fmt)
 
 
 def export_mesh(solid: Manifold, path: str | Path, fmt: str | None = None,

@@ -1,0 +1,33 @@
+"""recad.autocomplete: keep a result's extrusions and add more."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import IntProperty
+
+from ..recad_blender.generation import autocomplete
+from ..recad_blender.preferences import settings
+from .base import RecadOperator, active_result
+
+
+class RECAD_OT_autocomplete(RecadOperator, bpy.types.Operator):
+    """Keep the active result's extrusions and let the model add more"""
+
+    bl_idname = "recad.autocomplete"
+    bl_label = "Autocomplete"
+    bl_options = {"REGISTER", "UNDO"}
+
+    seed: IntProperty(name="Seed", default=0, min=0)
+
+    @classmethod
+    def poll(cls, context):
+        if active_result(context) is None:
+            cls.poll_message_set("Make a RECAD result active")
+            return False
+        return context.mode == "OBJECT"
+
+    def run(self, context, progress) -> str:
+        result = active_result(context)
+        before = len(result.children)
+        autocomplete(settings(context), result, self.seed, progress)
+        return f"{result.name}: {before} -> {len(result.children)} extrusions"

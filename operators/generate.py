@@ -1,0 +1,38 @@
+"""recad.generate: models from noise, laid out side by side at the 3D cursor."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
+
+from ..recad_blender.generation import generate_random
+from ..recad_blender.preferences import settings
+from .base import RecadOperator
+
+
+class RECAD_OT_generate(RecadOperator, bpy.types.Operator):
+    """Generate CAD models from noise with the RECAD model"""
+
+    bl_idname = "recad.generate"
+    bl_label = "Generate Models"
+    bl_options = {"REGISTER", "UNDO"}
+
+    count: IntProperty(name="Count", default=4, min=1, max=256)
+    seed: IntProperty(name="Seed", default=0, min=0)
+    extrusions: IntProperty(name="Extrusions", default=0, min=0, max=16,
+                            description="Number of extrusions per model (0: as in the training parts)")
+    guidance: StringProperty(name="Kinds", default="",
+                             description="Kinds of extrusions, e.g. 'z:union,z:subtract' (empty: sampled)")
+    size: FloatProperty(name="Size", default=2.0, min=1e-4, subtype="DISTANCE",
+                        description="Extent of each model")
+    replace: BoolProperty(name="Replace earlier", default=True,
+                          description="Remove the models this operator made before")
+
+    @classmethod
+    def poll(cls, context):
+        return context.mode == "OBJECT" and context.scene is not None
+
+    def run(self, context, progress) -> str:
+        outcome = generate_random(context, settings(context), self.count, self.seed, self.guidance, self.extrusions,
+                                  self.size, tuple(context.scene.cursor.location), self.replace, progress)
+        return outcome.describe("Generate")

@@ -1,0 +1,40 @@
+"""recad.generate_from_boxes: sketches for the box empties (all, or the selected ones)."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, IntProperty
+
+from ..recad_blender.box_empties import scene_boxes
+from ..recad_blender.generation import generate_from_boxes
+from ..recad_blender.preferences import settings
+from .base import RecadOperator, any_box
+
+
+class RECAD_OT_generate_from_boxes(RecadOperator, bpy.types.Operator):
+    """Fill the RECAD boxes (all, or only the selected ones) with generated sketches and build the part"""
+
+    bl_idname = "recad.generate_from_boxes"
+    bl_label = "Generate from Boxes"
+    bl_options = {"REGISTER", "UNDO"}
+
+    count: IntProperty(name="Variants", default=1, min=1, max=64,
+                       description="The first fills the boxes; more stand beside them")
+    seed: IntProperty(name="Seed", default=0, min=0)
+    only_selected: BoolProperty(name="Only selected", default=False,
+                                description="Use only the selected boxes (default: every box in the view layer)")
+    replace: BoolProperty(name="Replace earlier", default=True,
+                          description="Remove the results this operator made before")
+
+    @classmethod
+    def poll(cls, context):
+        if not any_box(context):
+            cls.poll_message_set("Add RECAD extrusion boxes first")
+            return False
+        return context.mode == "OBJECT"
+
+    def run(self, context, progress) -> str:
+        boxes = scene_boxes(context, selected_only=self.only_selected)
+        outcome = generate_from_boxes(context, settings(context), boxes, self.count, self.seed, self.replace,
+                                      progress)
+        return outcome.describe(f"Generate from {len(boxes)} boxes")

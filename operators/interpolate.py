@@ -1,0 +1,43 @@
+"""recad.interpolate: morph one result's sketch into another's through the latent space."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, IntProperty
+
+from ..recad_blender.generation import interpolate
+from ..recad_blender.preferences import settings
+from .base import RecadOperator, active_result
+
+
+def _pair(context):
+    a = active_result(context)
+    others = [o for o in context.selected_objects if o.recad.role == "RESULT" and o != a]
+    return a, (others[0] if others else None)
+
+
+class RECAD_OT_interpolate(RecadOperator, bpy.types.Operator):
+    """Results between the active result's sketch and another selected result's sketch"""
+
+    bl_idname = "recad.interpolate"
+    bl_label = "Interpolate Sketches"
+    bl_options = {"REGISTER", "UNDO"}
+
+    extrusion_a: IntProperty(name="Extrusion of active", default=0, min=0)
+    extrusion_b: IntProperty(name="Extrusion of other", default=0, min=0)
+    steps: IntProperty(name="Steps", default=5, min=2, max=32)
+    replace: BoolProperty(name="Replace earlier", default=True)
+
+    @classmethod
+    def poll(cls, context):
+        a, b = _pair(context)
+        if a is None or b is None:
+            cls.poll_message_set("Select two RECAD results (the active one is the start)")
+            return False
+        return context.mode == "OBJECT"
+
+    def run(self, context, progress) -> str:
+        a, b = _pair(context)
+        outcome = interpolate(context, settings(context), a, b, self.extrusion_a, self.extrusion_b, self.steps,
+                              self.replace)
+        return outcome.describe(f"Interpolate {a.name} -> {b.name}")

@@ -1,0 +1,98 @@
+"""The batch command: `blender --background [layout.blend] --command recad generate ...`.
+
+Blender's `-c` dispatch is C code, so the same `main(argv)` is what `python -m recad_blender`
+and the tests call. It generates into the open scene (from noise, or into its box empties),
+then writes one mesh per model, a .blend with the results, `summary.json` and a preview
+picture."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import bpy
+
+from ..recad_core.errors import RecadError
+from . import deps
+from .preferences import settings as read_settings
+
+FORMATS = ("stl", "obj", "glb", "blend")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="blender --background [layout.blend] --command recad",
+                                     description="RECAD batch generation inside Blender")
+    sub = parser.add_subparsers(dest="command", required=True)
+    gen = sub.add_parser("generate", help="generate models into the scene and write them out")
+    gen.add_argument("--count", type=int, default=1, help="number of models (variants with --from-boxes)")
+    gen.add_argument("--out", type=Path, required=True, help="output folder")
+    gen.add_argument("--from-boxes", action="store_true", help="fill the scene's RECAD box empties")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--format", choices=FORMATS, default="stl", help="mesh format (blend: the .blend only)")
+    gen.add_argument("--blend", type=Path, help="open this .blend first (the box layout)")
+    gen.add_argument("--steps", type=int, help="sampling steps (default: the preferences' value)")
+    gen.add_argument("--mode", choices=("retrieval", "contour"), help="sketch mode (default: preferences)")
+    gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
+    gen.add_argument("--extrusions", type=int, default=0, help="number of extrusions (0: as trained)")
+    gen.add_argument("--no-preview", action="store_true", help="skip the preview picture")
+    return parser
+
+
+def generate(args: argparse.Namespace) -> dict:
+    from . import render_preview
+    from .box_empties import scene_boxes
+    from .generation import export_result, generate_from_boxes, generate_random
+
+    if args.blend is not None:
+        if not args.blend.is_file():
+            raise FileNotFoundError(f"{args.blend}: no such .blend file")
+        bpy.ops.wm.open_mainfile(filepath=str(args.blend))
+    context = bpy.context
+    chosen = read_settings(context)
+    chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode)
+    clock = time.perf_counter()
+    if args.from_boxes:
+        outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), args.count,
+                                      args.seed)
+    else:
+        outcome = generate_random(context, chosen, args.count, args.seed, args.guidance, args.extrusions)
+    seconds = time.perf_counter() - clock
+    args.out.mkdir(parents=True, exist_ok=True)
+    files = []
+    if args.format != "blend":
+        files = [str(export_result(r, args.out / f"{i}.{args.format}")) for i, r in enumerate(outcome.results)]
+    blend = args.out / "results.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend.resolve()), copy=True)
+    preview = None
+    if not args.no_preview:
+        preview = str(render_preview.render(outcome.results, args.out / "preview.png"))
+    summary = {"command": "generate", "count": args.count, "made": len(outcome.results),
+               "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes, "seed": args.seed,
+               "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
+               "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,
+               "results": [r.name for r in outcome.results]}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(outcome.describe(f"recad generate -> {args.out}"))
+    return summary
+
+
+def main(argv: list[str]) -> int:
+    """The `recad` command's handler: an exit status, never a traceback for user errors."""
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help or a usage error, already printed
+        return int(exc.code or 0)
+    missing = deps.missing()
+    if missing:
+        print(f"error: {deps.message(missing)}", file=sys.stderr)
+        return 1
+    try:
+        generate(args)
+    except (RecadError, OSError, RuntimeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0

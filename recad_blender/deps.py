@@ -1,0 +1,34 @@
+"""The generation dependencies, looked up without importing them, so that registering the
+extension stays light and still works (with a clear message) when one is missing."""
+
+from __future__ import annotations
+
+import importlib.util
+
+#: import name -> the package a user installs.
+REQUIRED = {
+    "torch": "torch",
+    "diffusers": "diffusers",
+    "safetensors": "safetensors",
+    "cv2": "opencv-contrib-python-headless",
+    "manifold3d": "manifold3d",
+    "trimesh": "trimesh",
+}
+
+
+def missing() -> list[str]:
+    """The packages to install before RECAD can generate (empty when all are there)."""
+    out = []
+    for module, package in REQUIRED.items():
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):  # a broken install counts as missing
+            found = False
+        if not found:
+            out.append(package)
+    return out
+
+
+def message(packages: list[str]) -> str:
+    return ("RECAD cannot generate: missing Python package(s) " + ", ".join(packages)
+            + ". Install the full extension build (with bundled wheels) or add them to Blender's Python.")

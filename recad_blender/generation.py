@@ -1,0 +1,267 @@
+"""RECAD's actions on a scene, shared by the operators and the batch command: generate
+(from noise or from box empties), complete, apply a sketch edit, interpolate, export.
+Each raises ValidationError / RecadFileError with a message for the user and changes the
+scene only once it has something valid to put there."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..recad_core import raster as rasters
+from ..recad_core.boxes import ExtrusionBox
+from ..recad_core.errors import ValidationError
+from ..recad_core.mesh_export import encode_mesh, read_back_problem, to_trimesh
+from ..recad_core.model import CADModel, Extrusion, Normalization
+from ..recad_core.normalize import normalized_boxes
+from ..recad_core.recad_json import write_atomic
+from ..recad_core.sketch import Sketch
+from ..recad_core.solid import build_solid
+from . import model_loader
+from .box_empties import world_bounds
+from .images import image_raster, sketch_raster, write_raster
+from .objects import add_result, remove_results, result_model, update_result
+from .preferences import Settings
+
+Progress = Callable[[float], None]
+#: Candidates drawn per wanted model before giving up (some samples are not buildable).
+TRIES_PER_MODEL = 4
+#: Most candidates sampled per pipeline call (progress is reported between calls).
+CHUNK = 8
+#: Space between results laid out side by side, as a fraction of a result's extent.
+SPACING = 1.25
+EXPORT_FORMATS = ("stl", "obj", "glb")
+
+
+@dataclass
+class Outcome:
+    """What an action made, and why the candidates it dropped were dropped."""
+
+    results: list = field(default_factory=list)
+    dropped: Counter = field(default_factory=Counter)
+    replaced: int = 0
+
+    def describe(self, what: str) -> str:
+        text = f"{what}: {len(self.results)} made"
+        if self.replaced:
+            text += f", {self.replaced} earlier replaced"
+        if self.dropped:
+            text += "; dropped " + ", ".join(f"{n} ({reason})" for reason, n in self.dropped.most_common())
+        return text
+
+
+def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None, **options):
+    """Up to `want` buildable (model, manifold) pairs, in the seed's index order."""
+    pipe = model_loader.pipeline(settings)
+    found, dropped = [], Counter()
+    chunk = min(CHUNK, 2 * want)
+    limit = TRIES_PER_MODEL * want + chunk
+    start = 0
+    while len(found) < want and start < limit:
+        batch = pipe.generate(chunk, seed=seed, steps=settings.steps, mode=settings.mode, start=start,
+                              batch_size=chunk, **options)
+        start += chunk
+        for generated in batch:
+            if len(found) == want:
+                break
+            if generated.model is None:
+                dropped[generated.reason] += 1
+                continue
+            solid = build_solid(generated.model)
+            if solid.valid:
+                found.append((generated.model, solid.manifold))
+            else:
+                dropped[solid.reason] += 1
+        if progress:
+            progress(min(1.0, len(found) / want))
+    if not found:
+        reasons = ", ".join(f"{n} {r}" for r, n in dropped.most_common()) or "none sampled"
+        raise ValidationError(f"no buildable model in {start} samples ({reasons}); try another seed")
+    return found, dropped
+
+
+def boxes_of(objs: list) -> tuple[list[ExtrusionBox], Normalization]:
+    """Normalized boxes of the empties (in order) and the map back to world units."""
+    if not objs:
+        raise ValidationError("no RECAD boxes: add some with Add Extrusion Box")
+    if objs[0].recad.op != "UNION":
+        raise ValidationError(f"the first box in order ('{objs[0].name}') must be a union: "
+                              "there is nothing to subtract from yet")
+    specs = []
+    for obj in objs:
+        lo, hi = world_bounds(obj)
+        specs.append({"min": lo.tolist(), "max": hi.tolist(), "direction": obj.recad.direction.lower(),
+                      "op": obj.recad.op.lower()})
+    try:
+        return normalized_boxes(specs)
+    except ValidationError as exc:
+        raise ValidationError(f"{exc} (boxes in order: {', '.join(o.name for o in objs)})") from None
+
+
+def _placed(model: CADModel, scale: float, offset) -> CADModel:
+    return dataclasses.replace(model, normalization=Normalization(scale, tuple(float(x) for x in offset)))
+
+
+def generate_random(context, settings: Settings, count: int, seed: int, guidance: str = "", extrusions: int = 0,
+                    size: float = 2.0, location=(0.0, 0.0, 0.0), replace: bool = True,
+                    progress: Progress | None = None) -> Outcome:
+    """`count` models from noise in a grid at `location`, each `size` across."""
+    if count < 1 or size <= 0:
+        raise ValidationError("count must be at least 1 and size positive")
+    from ..recad_core.pipeline import parse_guidance  # the pipeline module imports torch
+
+    options = {"guidance": parse_guidance(guidance)} if guidance.strip() else {}
+    if extrusions and not options:
+        options["extrusions"] = extrusions
+    found, dropped = _candidates(settings, count, seed, progress, **options)
+    replaced = remove_results(context.scene, "random") if replace else 0
+    columns = math.ceil(math.sqrt(len(found)))
+    step = size * SPACING
+    origin = np.asarray(location, float)
+    out = Outcome(dropped=dropped, replaced=replaced)
+    for k, (model, manifold) in enumerate(found):
+        where = origin + [step * (k % columns), -step * (k // columns), 0.0]
+        out.results.append(add_result(context.scene, _placed(model, size / 2.0, where), manifold, "random",
+                                      f"RECAD Model {k}"))
+    return out
+
+
+def generate_from_boxes(context, settings: Settings, box_objects: list, count: int = 1, seed: int = 0,
+                        replace: bool = True, progress: Progress | None = None) -> Outcome:
+    """Sketches for the box empties; the first result fills the boxes, further variants stand
+    beside them along +x."""
+    boxes, norm = boxes_of(box_objects)
+    if count < 1:
+        raise ValidationError("count must be at least 1")
+    found, dropped = _candidates(settings, count, seed, progress, boxes=boxes, normalization=norm)
+    replaced = remove_results(context.scene, "boxes") if replace else 0
+    out = Outcome(dropped=dropped, replaced=replaced)
+    for k, (model, manifold) in enumerate(found):
+        shift = np.array([2.0 * norm.scale * SPACING * k, 0.0, 0.0])
+        out.results.append(add_result(context.scene, _placed(model, norm.scale, np.add(norm.offset, shift)),
+                                      manifold, "boxes", "RECAD Boxes Result" if k == 0 else f"RECAD Variant {k}"))
+    return out
+
+
+def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None) -> Outcome:
+    """Keep the result's extrusions and add more (RePaint-style completion), in place."""
+    model = result_model(result)
+    found, _ = _candidates(settings, 1, seed, progress, complete=model)
+    completed, manifold = found[0]
+    update_result(result, completed, manifold)
+    return Outcome(results=[result])
+
+
+def _extrusion_target(extrusion_obj) -> tuple[object, int]:
+    result = extrusion_obj.parent
+    if extrusion_obj.recad.role != "EXTRUSION" or result is None or result.recad.role != "RESULT":
+        raise ValidationError(f"'{extrusion_obj.name}' is not an extrusion of a RECAD result")
+    model = result_model(result)
+    index = extrusion_obj.recad.order
+    if not 0 <= index < len(model):
+        raise ValidationError(f"'{extrusion_obj.name}' is extrusion {index}, but its result has {len(model)}")
+    return result, index
+
+
+def prepare_sketch_edit(extrusion_obj, resolution: int):
+    """Bring the extrusion's sketch image to `resolution` for painting (unpainted images are
+    drawn afresh from the sketch's loops; painted ones are enlarged) and pack it."""
+    result, index = _extrusion_target(extrusion_obj)
+    sketch = result_model(result).extrusions[index].sketch
+    image = extrusion_obj.recad.sketch
+    if image is None:
+        raise ValidationError(f"'{extrusion_obj.name}' has no sketch image")
+    current = image_raster(image)
+    if current.shape[0] != resolution:
+        untouched = np.array_equal(current, sketch_raster(sketch, current.shape[0]))
+        write_raster(image, sketch_raster(sketch, resolution) if untouched else rasters.resample(current, resolution))
+    return image
+
+
+def apply_sketch_edit(extrusion_obj) -> CADModel:
+    """Contour-extract the painted image and rebuild the extrusion and its result's Booleans.
+    Nothing changes when the painted sketch is empty or the model would not be valid."""
+    result, index = _extrusion_target(extrusion_obj)
+    raster = image_raster(extrusion_obj.recad.sketch)
+    if not raster.any():
+        raise ValidationError("the painted sketch is empty (all black): paint material in white")
+    if raster.shape[0] < 32:
+        raise ValidationError(f"the sketch image is {raster.shape[0]} px across; paint at 32 px or more")
+    model = result_model(result)
+    exts = list(model.extrusions)
+    exts[index] = Extrusion(exts[index].box, Sketch.from_raster(raster))
+    edited_before = set(model.provenance.get("edited", []))
+    edited = dataclasses.replace(model, extrusions=tuple(exts),
+                                 provenance={**model.provenance, "edited": sorted(edited_before | {index})})
+    solid = build_solid(edited)
+    if not solid.valid:
+        raise ValidationError(f"the edited sketch gives no valid solid ({solid.reason}, {solid.detail}); "
+                              "the model is unchanged")
+    update_result(result, edited, solid.manifold)
+    # the edit stays visible as painted: write back what was read, packed into the .blend
+    write_raster(extrusion_obj.recad.sketch, raster)
+    return edited
+
+
+def interpolate(context, settings: Settings, a, b, extrusion_a: int = 0, extrusion_b: int = 0, steps: int = 5,
+                replace: bool = True) -> Outcome:
+    """Results beside A along +x: A with sketch I morphing into B's sketch J (latent line)."""
+    ma, mb = result_model(a), result_model(b)
+    if not 0 <= extrusion_a < len(ma) or not 0 <= extrusion_b < len(mb):
+        raise ValidationError(f"extrusion {extrusion_a} of '{a.name}' ({len(ma)} extrusions) or "
+                              f"{extrusion_b} of '{b.name}' ({len(mb)}) does not exist")
+    if steps < 2:
+        raise ValidationError("interpolation needs at least 2 steps")
+    sketches = model_loader.pipeline(settings).interpolate(ma.extrusions[extrusion_a].sketch,
+                                                           mb.extrusions[extrusion_b].sketch, steps, settings.mode)
+    built, dropped = [], Counter()
+    for k, sketch in enumerate(sketches):
+        if sketch is None:
+            dropped["empty sketch"] += 1
+            continue
+        exts = list(ma.extrusions)
+        exts[extrusion_a] = Extrusion(exts[extrusion_a].box, sketch)
+        model = dataclasses.replace(ma, extrusions=tuple(exts), provenance={"source": "recad.interpolate",
+                                                                            "t": k / (steps - 1)})
+        solid = build_solid(model)
+        if solid.valid:
+            built.append((k, model, solid.manifold))
+        else:
+            dropped[solid.reason] += 1
+    if not built:
+        raise ValidationError(f"no interpolated sketch gives a valid solid ({dict(dropped)})")
+    out = Outcome(dropped=dropped, replaced=remove_results(context.scene, "interpolate") if replace else 0)
+    norm = ma.normalization
+    for k, model, manifold in built:
+        where = np.add(norm.offset, [2.0 * norm.scale * SPACING * (k + 1), 0.0, 0.0])
+        out.results.append(add_result(context.scene, _placed(model, norm.scale, where), manifold, "interpolate",
+                                      f"RECAD Interpolation {k}"))
+    return out
+
+
+def export_result(result, path: str | Path, fmt: str | None = None) -> Path:
+    """Write the result's solid (rebuilt exactly from its model, placed by the object's world
+    matrix) as STL/OBJ/GLB; the file must read back as a closed manifold."""
+    path = Path(path)
+    fmt = (fmt or path.suffix.lstrip(".")).lower()
+    if fmt not in EXPORT_FORMATS:
+        raise ValidationError(f"unknown export format {fmt!r}; choose {', '.join(EXPORT_FORMATS)}")
+    model = result_model(result)
+    solid = build_solid(model)
+    if not solid.valid:
+        raise ValidationError(f"'{result.name}' does not build ({solid.reason}, {solid.detail})")
+    mesh = to_trimesh(solid.manifold, model.normalization)
+    mesh.apply_transform(np.array(result.matrix_world, dtype=float))
+    data = encode_mesh(mesh, fmt)
+    problem = read_back_problem(data, fmt)
+    if problem:
+        raise ValidationError(f"'{result.name}': {problem}")
+    write_atomic(path, data)
+    return path
+

@@ -1,0 +1,28 @@
+"""The model, loaded on first use (torch and the weights are heavy) and kept for the session."""
+
+from __future__ import annotations
+
+from ..recad_core.errors import RecadFileError
+from .preferences import Settings
+
+_loaded: dict[tuple[str, str], object] = {}
+
+
+def pipeline(settings: Settings):
+    """The RecadPipeline for these settings' weights and device (bundled weights by default)."""
+    key = (settings.weights, settings.device)
+    if key not in _loaded:
+        import torch
+
+        from ..recad_core.pipeline import RecadPipeline
+
+        if settings.device == "cuda" and not torch.cuda.is_available():
+            raise RecadFileError("device CUDA was chosen in the RECAD preferences, but torch sees no CUDA GPU")
+        _loaded.clear()  # one model in memory at a time
+        _loaded[key] = RecadPipeline.from_pretrained(settings.weights or None, settings.device)
+    return _loaded[key]
+
+
+def forget() -> None:
+    """Drop the loaded model (on unregister, so a disabled extension frees its memory)."""
+    _loaded.clear()

@@ -1,0 +1,65 @@
+"""Add-on preferences (device, sampling steps, sketch mode, weights) and the settings every
+RECAD action reads from them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import bpy
+from bpy.props import EnumProperty, IntProperty, StringProperty
+
+#: The extension's package (e.g. "bl_ext.user_default.recad"): the preferences' id.
+ADDON = __package__.rpartition(".")[0]
+
+SKETCH_MODES = [
+    ("RETRIEVAL", "Retrieval", "Each generated sketch takes the vector loops of its nearest training sketch"),
+    ("CONTOUR", "Contour", "Contour extraction of the decoded raster sketch"),
+]
+DEVICES = [("CPU", "CPU", "Run the model on the CPU"), ("CUDA", "CUDA", "Run the model on an NVIDIA GPU")]
+
+
+@dataclass(frozen=True)
+class Settings:
+    device: str = "cpu"
+    steps: int = 25
+    mode: str = "retrieval"
+    weights: str = ""  # empty: the bundled model
+    paint_resolution: int = 256
+
+
+class RecadPreferences(bpy.types.AddonPreferences):
+    bl_idname = ADDON
+
+    device: EnumProperty(name="Device", items=DEVICES, default="CPU")
+    steps: IntProperty(name="Sampling steps", default=25, min=2, max=1000,
+                       description="PNDM steps per stage: fewer is faster, more is closer to the trained model")
+    sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default="RETRIEVAL")
+    weights_path: StringProperty(name="Weights", subtype="DIR_PATH", default="",
+                                 description="A folder saved by RecadPipeline.save_pretrained; empty for the "
+                                             "bundled model")
+    paint_resolution: IntProperty(name="Paint resolution", default=256, min=64, max=2048,
+                                  description="Pixels per side of a sketch prepared for painting")
+
+    def draw(self, context):
+        from . import deps
+
+        layout = self.layout
+        missing = deps.missing()
+        if missing:
+            layout.label(text=deps.message(missing), icon="ERROR")
+        layout.prop(self, "device")
+        layout.prop(self, "steps")
+        layout.prop(self, "sketch_mode")
+        layout.prop(self, "weights_path")
+        layout.prop(self, "paint_resolution")
+
+
+def settings(context=None) -> Settings:
+    """The preferences as plain values (the defaults where the add-on has no preferences)."""
+    context = context or bpy.context
+    addon = context.preferences.addons.get(ADDON)
+    prefs = getattr(addon, "preferences", None)
+    if prefs is None:
+        return Settings()
+    return Settings(prefs.device.lower(), prefs.steps, prefs.sketch_mode.lower(),
+                    bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "", prefs.paint_resolution)

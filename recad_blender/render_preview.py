@@ -1,0 +1,63 @@
+"""A preview picture of results with Blender's Workbench engine (it renders headless in about
+a second); the temporary camera goes away afterwards and the scene's render settings are
+restored."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+import numpy as np
+from mathutils import Vector
+
+#: The camera looks from this direction (front-right, above), orthographically.
+VIEW = Vector((1.0, -1.4, 1.1)).normalized()
+
+
+def _bounds(objects) -> tuple[np.ndarray, np.ndarray]:
+    pts = [np.array(o.matrix_world) @ np.append(c, 1.0) for o in objects for c in np.array(o.bound_box)]
+    pts = np.array(pts)[:, :3]
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def render(objects, path: str | Path, resolution: int = 512) -> Path:
+    """Render `objects` (framed together) to a PNG at `path`."""
+    if not objects:
+        raise ValueError("nothing to render")
+    scene = bpy.context.scene
+    bpy.context.view_layer.update()
+    lo, hi = _bounds(objects)
+    centre, radius = Vector((lo + hi) / 2.0), float(np.linalg.norm(hi - lo)) / 2.0 or 1.0
+    cam_data = bpy.data.cameras.new("RECAD preview")
+    cam_data.type = "ORTHO"
+    cam_data.ortho_scale = 2.1 * radius
+    cam_data.clip_end = 10.0 * radius + 100.0
+    cam = bpy.data.objects.new("RECAD preview", cam_data)
+    scene.collection.objects.link(cam)
+    cam.location = centre + VIEW * (4.0 * radius)
+    cam.rotation_euler = (-VIEW).to_track_quat("-Z", "Y").to_euler()
+    render_settings = scene.render
+    saved = (scene.camera, render_settings.engine, render_settings.resolution_x, render_settings.resolution_y,
+             render_settings.resolution_percentage, render_settings.filepath,
+             render_settings.image_settings.file_format, render_settings.film_transparent)
+    hidden = [o for o in scene.objects if o not in objects and o is not cam and not o.hide_render]
+    try:
+        for o in hidden:
+            o.hide_render = True
+        scene.camera = cam
+        render_settings.engine = "BLENDER_WORKBENCH"
+        render_settings.resolution_x = render_settings.resolution_y = resolution
+        render_settings.resolution_percentage = 100
+        render_settings.image_settings.file_format = "PNG"
+        render_settings.film_transparent = False
+        render_settings.filepath = str(Path(path).resolve())
+        bpy.ops.render.render(write_still=True)
+    finally:
+        for o in hidden:
+            o.hide_render = False
+        (scene.camera, render_settings.engine, render_settings.resolution_x, render_settings.resolution_y,
+         render_settings.resolution_percentage, render_settings.filepath,
+         render_settings.image_settings.file_format, render_settings.film_transparent) = saved
+        bpy.data.objects.remove(cam)
+        bpy.data.cameras.remove(cam_data)
+    return Path(path)

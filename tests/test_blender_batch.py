@@ -1,0 +1,65 @@
+"""The batch command (`blender --background [layout.blend] --command recad generate ...`).
+Blender's `-c` dispatch is C code the bpy module cannot reach, so these call the registered
+handler itself, and `python -m recad_blender` the way a server would."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import trimesh
+from bpy_session import (ROOT, USER, add_table, blender, bpy, clear_scene, extension_zip, installed,  # noqa: F401
+                         package, results)
+
+
+def test_twenty_models_with_meshes_a_blend_a_summary_and_a_preview(blender, tmp_path):
+    out = tmp_path / "batch"
+    assert package().cli_main(["generate", "--count", "20", "--out", str(out), "--seed", "7"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["made"] == 20 and len(summary["files"]) == 20
+    for name in summary["files"]:
+        mesh = trimesh.load(name, force="mesh")
+        mesh.merge_vertices()
+        assert mesh.is_watertight
+    preview = bpy.data.images.load(summary["preview"])
+    assert tuple(preview.size) == (512, 512)
+    px = np.empty(len(preview.pixels), np.float32)
+    preview.pixels.foreach_get(px)
+    assert px.reshape(-1, 4)[:, :3].std() > 0.05  # shaded parts on a plain background, not a blank frame
+    assert (out / "results.blend").stat().st_size > 0
+    assert len(results()) == 20
+
+
+def test_from_boxes_in_a_saved_layout(blender, tmp_path):
+    add_table()
+    layout = tmp_path / "table.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(layout))
+    clear_scene()
+    out = tmp_path / "tables"
+    argv = ["generate", "--from-boxes", "--blend", str(layout), "--count", "2", "--format", "glb",
+            "--out", str(out), "--no-preview"]
+    assert package().cli_main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["made"] == 2 and summary["from_boxes"] and summary["preview"] is None
+    assert all(name.endswith(".glb") for name in summary["files"])
+
+
+def test_bad_arguments_are_an_exit_status_and_a_message(blender, tmp_path, capsys):
+    main = package().cli_main
+    assert main(["generate", "--count", "2"]) == 2  # no --out
+    assert main(["generate", "--out", str(tmp_path), "--blend", str(tmp_path / "none.blend")]) == 1
+    assert "no such .blend" in capsys.readouterr().err
+    assert main(["generate", "--from-boxes", "--out", str(tmp_path)]) == 1
+    assert "no RECAD boxes" in capsys.readouterr().err
+    assert not (tmp_path / "summary.json").exists()
+
+
+def test_python_dash_m_recad_blender_runs_the_same_command(installed, tmp_path):
+    env = {**os.environ, "BLENDER_USER_RESOURCES": USER, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-m", "recad_blender", "generate", "--count", "2", "--out",
+                           str(tmp_path), "--no-preview"], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((tmp_path / "summary.json").read_text())["made"] == 2

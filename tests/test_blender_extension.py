@@ -1,0 +1,104 @@
+"""The extension as a user gets it: built with Blender's extension tool, installed from the
+zip, enabled, registered in two phases, saved and reloaded, disabled without leftovers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+
+import pytest
+from bpy_session import PKG, USER, add_table, blender, bpy, enabled, extension_zip, installed, package  # noqa: F401
+
+OPERATORS = ("add_extrusion_box", "generate", "generate_from_boxes", "autocomplete", "edit_sketch",
+             "apply_sketch_edit", "interpolate", "export")
+
+
+def test_the_zip_holds_the_extension_and_nothing_else(extension_zip):
+    names = zipfile.ZipFile(extension_zip).namelist()
+    assert {"blender_manifest.toml", "__init__.py", "LICENSE"} <= set(names)
+    assert "recad_core/weights/vae/diffusion_pytorch_model.safetensors" in names
+    tops = {n.split("/")[0] for n in names}
+    assert tops == {"blender_manifest.toml", "__init__.py", "LICENSE", "recad_blender", "operators", "recad_core"}
+    assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+
+
+def test_installing_the_zip_enables_it_and_registers_every_operator(blender):
+    assert enabled()
+    assert package().__file__.startswith(USER)  # the installed copy, not the source tree
+    for name in OPERATORS:
+        assert hasattr(bpy.ops.recad, name), name
+    assert hasattr(bpy.types, "VIEW3D_PT_recad")
+    assert bpy.context.preferences.addons[PKG].preferences.steps == 25
+    obj = bpy.data.objects.new("plain", None)
+    assert obj.recad.role == "NONE"
+
+
+def test_without_torch_only_the_base_registers_and_says_what_is_missing(blender, monkeypatch, capsys):
+    pkg = package()
+    deps = sys.modules[f"{PKG}.recad_blender.deps"]
+    pkg.unregister()
+    monkeypatch.setitem(deps.REQUIRED, "recad_no_such_module", "recad-no-such-package")
+    try:
+        pkg.register()
+        assert "recad-no-such-package" in capsys.readouterr().out
+        assert hasattr(bpy.types, "RECAD_OT_add_extrusion_box") and hasattr(bpy.types, "VIEW3D_PT_recad")
+        assert not hasattr(bpy.types, "RECAD_OT_generate")
+        assert pkg.cli_main(["generate", "--count", "1", "--out", USER]) == 1
+        assert "recad-no-such-package" in capsys.readouterr().err
+    finally:
+        pkg.unregister()
+        monkeypatch.undo()
+        pkg.register()
+    assert hasattr(bpy.types, "RECAD_OT_generate")
+
+
+def test_registering_imports_neither_torch_nor_the_model(installed):
+    """A fresh Blender process enabling the installed extension: torch stays unimported."""
+    code = ("import os, sys, time; import bpy, addon_utils; t = time.perf_counter(); "
+            f"addon_utils.enable({PKG!r}, default_set=True); dt = time.perf_counter() - t; "
+            f"assert {PKG!r} in bpy.context.preferences.addons; "
+            "print('torch' in sys.modules, 'diffusers' in sys.modules, round(dt, 3))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**__import__("os").environ, "BLENDER_USER_RESOURCES": USER})
+    assert done.returncode == 0, done.stderr
+    torch_loaded, diffusers_loaded, _seconds = done.stdout.split()[-3:]
+    assert (torch_loaded, diffusers_loaded) == ("False", "False")
+
+
+def test_disabling_leaves_nothing_registered(blender):
+    bpy.ops.preferences.addon_disable(module=PKG)
+    try:
+        assert not enabled()
+        assert not hasattr(bpy.types, "VIEW3D_PT_recad")
+        assert not any(hasattr(bpy.types, f"RECAD_OT_{name}") for name in OPERATORS)
+        assert not hasattr(bpy.types.Object, "recad")
+    finally:
+        bpy.ops.preferences.addon_enable(module=PKG)
+    assert enabled() and hasattr(bpy.types, "RECAD_OT_generate")
+
+
+def test_saving_and_reloading_keeps_images_and_properties(blender, tmp_path):
+    import numpy as np
+
+    add_table()
+    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
+    before = {o.name: (o.recad.role, o.recad.direction, o.recad.op, o.recad.order, o.recad.model,
+                       o.recad.sketch.name if o.recad.sketch else None) for o in bpy.data.objects}
+    pixels = {}
+    for img in bpy.data.images:
+        buf = np.empty(len(img.pixels), np.float32)
+        img.pixels.foreach_get(buf)
+        pixels[img.name] = buf
+    path = tmp_path / "layout.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    after = {o.name: (o.recad.role, o.recad.direction, o.recad.op, o.recad.order, o.recad.model,
+                      o.recad.sketch.name if o.recad.sketch else None) for o in bpy.data.objects}
+    assert after == before
+    assert set(pixels) == {img.name for img in bpy.data.images} and len(pixels) == 5
+    for img in bpy.data.images:
+        assert img.packed_file is not None
+        buf = np.empty(len(img.pixels), np.float32)
+        img.pixels.foreach_get(buf)
+        np.testing.assert_allclose(buf, pixels[img.name], atol=1 / 255)

@@ -1,7 +1,5 @@
 """recad.add_extrusion_box: a cube empty that is a RECAD extrusion box."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import EnumProperty, FloatVectorProperty
 

@@ -1,7 +1,5 @@
 """recad.apply_sketch_edit: rebuild an extrusion (and its result) from its painted sketch."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import StringProperty
 

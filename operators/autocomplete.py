@@ -1,7 +1,5 @@
 """recad.autocomplete: keep a result's extrusions and add more."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import IntProperty
 

@@ -1,7 +1,5 @@
 """recad.edit_sketch: get an extrusion's sketch image ready for painting."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import StringProperty
 

@@ -1,6 +1,5 @@
 """recad.export: the selected results as STL / OBJ / GLB files."""
 
-from __future__ import annotations
 
 from pathlib import Path
 

@@ -1,7 +1,5 @@
 """recad.generate: models from noise, laid out side by side at the 3D cursor."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
 

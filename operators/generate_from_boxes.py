@@ -1,7 +1,5 @@
 """recad.generate_from_boxes: sketches for the box empties (all, or the selected ones)."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, IntProperty
 

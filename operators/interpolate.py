@@ -1,7 +1,5 @@
 """recad.interpolate: morph one result's sketch into another's through the latent space."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, IntProperty
 

@@ -44,6 +44,7 @@ def fill_mesh(mesh, manifold: Manifold, model: CADModel) -> None:
     mesh.polygons.add(len(tris))
     mesh.polygons.foreach_set("loop_start", np.arange(0, tris.size, 3, dtype=np.int32))
     mesh.update(calc_edges=True)
+    mesh.shade_flat()  # CAD faces are planar; smooth normals across their edges look like dents
 
 
 def _new_object(name: str, manifold: Manifold, model: CADModel, collection, role: str):

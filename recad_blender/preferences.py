@@ -1,7 +1,6 @@
 """Add-on preferences (device, sampling steps, sketch mode, weights) and the settings every
 RECAD action reads from them."""
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

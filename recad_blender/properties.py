@@ -1,8 +1,6 @@
 """`obj.recad`: what a RECAD object is (a box the user laid out, one generated extrusion, or
 a combined result) and the extrusion parameters it carries."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
 

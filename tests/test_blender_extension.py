@@ -7,7 +7,6 @@ import subprocess
 import sys
 import zipfile
 
-import pytest
 from bpy_session import PKG, USER, add_table, blender, bpy, enabled, extension_zip, installed, package  # noqa: F401
 
 OPERATORS = ("add_extrusion_box", "generate", "generate_from_boxes", "autocomplete", "edit_sketch",

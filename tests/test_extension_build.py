@@ -1,0 +1,80 @@
+"""The extension zip that users install: built by scripts/build_extension.py with Blender's
+own extension tool, with the dependencies as manifest wheels for Linux x86_64 / CPython 3.11
+(numpy excluded: Blender ships it), and accepted by the tool's validator."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("bpy", reason="the build uses Blender's extension tool from the bpy module")
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+build_extension = importlib.import_module("build_extension")
+
+
+def test_the_wheel_list_goes_into_the_manifest_as_top_level_key():
+    text = 'id = "recad"\n\n[permissions]\nfiles = "x"\n'
+    out = tomllib.loads(build_extension.manifest_with_wheels(text, ["a-1.0-py3-none-any.whl"]))
+    assert out["wheels"] == ["./wheels/a-1.0-py3-none-any.whl"] and out["permissions"] == {"files": "x"}
+
+
+def test_torch_is_asked_for_as_its_cpu_build_and_numpy_is_left_to_blender():
+    reqs = build_extension.requirements("3.11", None)
+    assert "torch==2.13.0+cpu" in reqs and "numpy==1.26.4" in reqs  # numpy: resolved, then not bundled
+    other = build_extension.requirements("3.13", "/w/torch-2.13.0+cpu-cp313-cp313-linux_x86_64.whl")
+    assert "/w/torch-2.13.0+cpu-cp313-cp313-linux_x86_64.whl" in other
+    assert "numpy" in other  # 1.26.4 has no 3.13 wheels; any numpy resolves the others
+
+
+@pytest.fixture(scope="module")
+def full_zip(tmp_path_factory) -> Path:
+    """Built once: downloads the wheels from the package index (about 290 MB) and validates."""
+    return build_extension.build(tmp_path_factory.mktemp("full"), "3.11", wheels=True)
+
+
+def test_the_full_zip_bundles_the_wheels(full_zip):
+    archive = zipfile.ZipFile(full_zip)
+    manifest = tomllib.loads(archive.read("blender_manifest.toml").decode())
+    wheels = manifest["wheels"]
+    names = {Path(w).name.split("-")[0].lower() for w in wheels}
+    assert {"torch", "opencv_contrib_python_headless", "manifold3d", "trimesh", "diffusers", "safetensors"} <= names
+    assert "numpy" not in names
+    assert {f"wheels/{Path(w).name}" for w in wheels} <= set(archive.namelist())
+    torch = next(Path(w).name for w in wheels if Path(w).name.startswith("torch-"))
+    assert "+cpu" in torch and "cp311" in torch
+    assert manifest["platforms"] == ["linux-x64"]
+
+
+#: Run by a Python that has only bpy (and the numpy it brings), like a Blender install.
+BARE_SCRIPT = """
+import os, sys
+import bpy
+bpy.ops.extensions.package_install_files(filepath=sys.argv[1], repo="user_default", enable_on_install=True)
+pkg = "bl_ext.user_default.recad"
+assert pkg in bpy.context.preferences.addons, "not enabled"
+rc = sys.modules[pkg].cli_main(["generate", "--count", "2", "--out", sys.argv[2], "--no-preview"])
+import torch, cv2, manifold3d
+print(rc, *(m.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]) for m in (torch, cv2, manifold3d)))
+"""
+
+
+def test_the_full_zip_generates_in_a_python_that_has_only_bpy(full_zip, tmp_path):
+    """What a Blender user gets: every dependency comes from the bundled wheels."""
+    venv = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    bare = venv / "bin" / "python"
+    subprocess.run([str(bare), "-m", "pip", "install", "-q", "bpy==5.0.1"], check=True, capture_output=True)
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(tmp_path / "user"), "OMP_NUM_THREADS": "1"}
+    done = subprocess.run([str(bare), "-c", BARE_SCRIPT, str(full_zip), str(tmp_path / "out")], env=env,
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split()[-4:] == ["0", "True", "True", "True"]
+    assert len(json.loads((tmp_path / "out" / "summary.json").read_text())["files"]) == 2

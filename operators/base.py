@@ -51,4 +51,4 @@ def extrusion_target(context, name: str):
 
 
 def any_box(context) -> bool:
-    return any(is_box(o) for o in context.view_layer.objects)
+    return any(is_box(o) for o in context.scene.objects)

@@ -20,7 +20,7 @@ class RECAD_OT_generate_from_boxes(RecadOperator, bpy.types.Operator):
                        description="The first fills the boxes; more stand beside them")
     seed: IntProperty(name="Seed", default=0, min=0)
     only_selected: BoolProperty(name="Only selected", default=False,
-                                description="Use only the selected boxes (default: every box in the view layer)")
+                                description="Use only the selected boxes (default: every box in the scene)")
     replace: BoolProperty(name="Replace earlier", default=True,
                           description="Remove the results this operator made before")
 

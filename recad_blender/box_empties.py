@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import bpy
 import numpy as np
+from mathutils import Matrix, Vector
 
 from ..recad_core.errors import ValidationError
 
@@ -34,8 +35,8 @@ def world_bounds(obj) -> tuple[np.ndarray, np.ndarray]:
 
 
 def scene_boxes(context, selected_only: bool) -> list:
-    """The box empties (selected ones, or all in the view layer) in Boolean order."""
-    objs = context.selected_objects if selected_only else context.view_layer.objects
+    """The box empties (selected ones, or all in the scene) in Boolean order."""
+    objs = context.selected_objects if selected_only else context.scene.objects
     return sorted((o for o in objs if is_box(o)), key=lambda o: (o.recad.order, o.name))
 
 
@@ -47,8 +48,8 @@ def add_box_empty(context, location, size, direction: str, op: str):
     obj = bpy.data.objects.new("RECAD Box", None)
     obj.empty_display_type = "CUBE"
     obj.empty_display_size = 1.0
-    obj.location = location
-    obj.scale = [s / 2.0 for s in size]
+    # matrix_world, not location/scale: those reach matrix_world only at the next depsgraph update
+    obj.matrix_world = Matrix.LocRotScale(Vector(location), None, Vector([s / 2.0 for s in size]))
     obj.recad.role = "BOX"
     obj.recad.direction = direction
     obj.recad.op = op

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import bpy
 
-from ..recad_core.errors import RecadError
+from ..recad_core.errors import RecadError, ValidationError
 from . import deps
 from .preferences import settings as read_settings
 
@@ -34,12 +34,40 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--format", choices=FORMATS, default="stl", help="mesh format (blend: the .blend only)")
     gen.add_argument("--blend", type=Path, help="open this .blend first (the box layout)")
+    gen.add_argument("--boxes", type=Path, help="add box empties from a JSON list of {min, max, direction, op} "
+                     "(world units) to the scene first; implies --from-boxes")
     gen.add_argument("--steps", type=int, help="sampling steps (default: the preferences' value)")
     gen.add_argument("--mode", choices=("retrieval", "contour"), help="sketch mode (default: preferences)")
     gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
     gen.add_argument("--extrusions", type=int, default=0, help="number of extrusions (0: as trained)")
+    gen.add_argument("--threads", type=int, help="CPU threads for the model (0: all cores; default: preferences)")
     gen.add_argument("--no-preview", action="store_true", help="skip the preview picture")
     return parser
+
+
+def add_boxes_from_json(context, path: Path) -> list:
+    """Box empties for a JSON box layout (the format `recad generate --boxes` reads)."""
+    from ..recad_core.recad_json import read_json
+    from .box_empties import add_box_empty
+
+    boxes = read_json(path, "boxes file ")
+    if not isinstance(boxes, list) or not boxes:
+        raise ValidationError(f"boxes file {path}: expected a non-empty list of {{min, max, direction, op}}")
+    made = []
+    for i, box in enumerate(boxes):
+        try:
+            lo, hi = [float(x) for x in box["min"]], [float(x) for x in box["max"]]
+            direction, op = str(box["direction"]).upper(), str(box["op"]).upper()
+            if direction not in ("X", "Y", "Z") or op not in ("UNION", "SUBTRACT") or len(lo) != 3 or len(hi) != 3:
+                raise ValueError
+        except (KeyError, TypeError, ValueError):
+            raise ValidationError(f"boxes file {path}: box {i} needs min and max (3 numbers each), "
+                                  "direction x|y|z and op union|subtract") from None
+        size = [b - a for a, b in zip(lo, hi)]
+        if min(size) <= 0:
+            raise ValidationError(f"boxes file {path}: box {i} has max <= min along an axis ({lo} .. {hi})")
+        made.append(add_box_empty(context, [(a + b) / 2 for a, b in zip(lo, hi)], size, direction, op))
+    return made
 
 
 def generate(args: argparse.Namespace) -> dict:
@@ -52,10 +80,13 @@ def generate(args: argparse.Namespace) -> dict:
             raise FileNotFoundError(f"{args.blend}: no such .blend file")
         bpy.ops.wm.open_mainfile(filepath=str(args.blend))
     context = bpy.context
+    if args.boxes is not None:
+        add_boxes_from_json(context, args.boxes)
     chosen = read_settings(context)
-    chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode)
+    chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode,
+                                 threads=chosen.threads if args.threads is None else args.threads)
     clock = time.perf_counter()
-    if args.from_boxes:
+    if args.from_boxes or args.boxes is not None:
         outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), args.count,
                                       args.seed)
     else:
@@ -71,7 +102,8 @@ def generate(args: argparse.Namespace) -> dict:
     if not args.no_preview:
         preview = str(render_preview.render(outcome.results, args.out / "preview.png"))
     summary = {"command": "generate", "count": args.count, "made": len(outcome.results),
-               "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes, "seed": args.seed,
+               "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes or args.boxes is not None,
+               "seed": args.seed,
                "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
                "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,
                "results": [r.name for r in outcome.results]}

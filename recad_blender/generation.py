@@ -136,6 +136,7 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
                         replace: bool = True, progress: Progress | None = None) -> Outcome:
     """Sketches for the box empties; the first result fills the boxes, further variants stand
     beside them along +x."""
+    (context.view_layer or context.scene.view_layers[0]).update()  # world matrices of boxes moved by scripts
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..recad_core.errors import RecadFileError
 from .preferences import Settings
 
@@ -10,10 +12,11 @@ _loaded: dict[tuple[str, str], object] = {}
 
 def pipeline(settings: Settings):
     """The RecadPipeline for these settings' weights and device (bundled weights by default)."""
+    import torch
+
+    torch.set_num_threads(settings.threads or os.cpu_count() or 1)
     key = (settings.weights, settings.device)
     if key not in _loaded:
-        import torch
-
         from ..recad_core.pipeline import RecadPipeline
 
         if settings.device == "cuda" and not torch.cuda.is_available():

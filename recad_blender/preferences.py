@@ -24,6 +24,7 @@ class Settings:
     mode: str = "retrieval"
     weights: str = ""  # empty: the bundled model
     paint_resolution: int = 256
+    threads: int = 1
 
 
 class RecadPreferences(bpy.types.AddonPreferences):
@@ -38,6 +39,10 @@ class RecadPreferences(bpy.types.AddonPreferences):
                                              "bundled model")
     paint_resolution: IntProperty(name="Paint resolution", default=256, min=64, max=2048,
                                   description="Pixels per side of a sketch prepared for painting")
+    threads: IntProperty(name="CPU threads", default=1, min=0, max=256,
+                         description="Threads for the model on the CPU (0: all cores). One is the default: "
+                                     "the few models an action samples gain little from more, and threads "
+                                     "that compete with Blender's own slow down many times")
 
     def draw(self, context):
         from . import deps
@@ -51,6 +56,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
         layout.prop(self, "sketch_mode")
         layout.prop(self, "weights_path")
         layout.prop(self, "paint_resolution")
+        layout.prop(self, "threads")
 
 
 def settings(context=None) -> Settings:
@@ -61,4 +67,5 @@ def settings(context=None) -> Settings:
     if prefs is None:
         return Settings()
     return Settings(prefs.device.lower(), prefs.steps, prefs.sketch_mode.lower(),
-                    bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "", prefs.paint_resolution)
+                    bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "", prefs.paint_resolution,
+                    prefs.threads)

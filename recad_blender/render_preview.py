@@ -25,7 +25,7 @@ def render(objects, path: str | Path, resolution: int = 512) -> Path:
     if not objects:
         raise ValueError("nothing to render")
     scene = bpy.context.scene
-    bpy.context.view_layer.update()
+    (bpy.context.view_layer or scene.view_layers[0]).update()
     lo, hi = _bounds(objects)
     centre, radius = Vector((lo + hi) / 2.0), float(np.linalg.norm(hi - lo)) / 2.0 or 1.0
     cam_data = bpy.data.cameras.new("RECAD preview")

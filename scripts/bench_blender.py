@@ -28,8 +28,8 @@ TABLE = [((60.0, 40.0, 72.5), (120.0, 80.0, 5.0)), ((8.0, 8.0, 35.5), (6.0, 6.0,
 
 
 def child_register() -> dict:
-    import addon_utils
     import bpy
+    import addon_utils  # importable once bpy is
 
     clock = time.perf_counter()
     addon_utils.enable(PKG, default_set=True)
@@ -39,8 +39,8 @@ def child_register() -> dict:
 
 
 def child_generate(runs: int) -> dict:
-    import addon_utils
     import bpy
+    import addon_utils  # importable once bpy is
 
     addon_utils.enable(PKG, default_set=True)
     for location, size in TABLE:

@@ -47,6 +47,19 @@ def test_from_boxes_in_a_saved_layout(blender, tmp_path):
     assert all(name.endswith(".glb") for name in summary["files"])
 
 
+def test_a_json_box_layout_becomes_box_empties_and_fills_them(blender, tmp_path):
+    out = tmp_path / "json"
+    layout = ROOT / "examples" / "table_boxes.json"
+    assert package().cli_main(["generate", "--boxes", str(layout), "--out", str(out), "--no-preview"]) == 0
+    boxes = [o for o in bpy.data.objects if o.recad.role == "BOX"]
+    assert len(boxes) == 5 and json.loads((out / "summary.json").read_text())["from_boxes"]
+    mesh = trimesh.load(out / "0.stl", force="mesh")
+    np.testing.assert_allclose(mesh.bounds, [[0.0, 0.0, 0.0], [120.0, 80.0, 75.0]], atol=0.5)  # top and legs
+    bad = tmp_path / "bad.json"
+    bad.write_text('[{"min": [0, 0, 0], "max": [1, 1, 1], "direction": "w", "op": "union"}]')
+    assert package().cli_main(["generate", "--boxes", str(bad), "--out", str(out)]) == 1
+
+
 def test_bad_arguments_are_an_exit_status_and_a_message(blender, tmp_path, capsys):
     main = package().cli_main
     assert main(["generate", "--count", "2"]) == 2  # no --out

@@ -14,10 +14,10 @@ from mathutils import Vector
 VIEW = Vector((1.0, -1.4, 1.1)).normalized()
 
 
-def _bounds(objects) -> tuple[np.ndarray, np.ndarray]:
-    pts = [np.array(o.matrix_world) @ np.append(c, 1.0) for o in objects for c in np.array(o.bound_box)]
-    pts = np.array(pts)[:, :3]
-    return pts.min(axis=0), pts.max(axis=0)
+def _corners(objects) -> np.ndarray:
+    """World-space corners of the objects' bounding boxes, (8 * len(objects), 3)."""
+    return np.array([np.array(o.matrix_world) @ np.append(c, 1.0) for o in objects
+                     for c in np.array(o.bound_box)])[:, :3]
 
 
 def render(objects, path: str | Path, resolution: int = 512) -> Path:
@@ -26,16 +26,19 @@ def render(objects, path: str | Path, resolution: int = 512) -> Path:
         raise ValueError("nothing to render")
     scene = bpy.context.scene
     (bpy.context.view_layer or scene.view_layers[0]).update()
-    lo, hi = _bounds(objects)
+    corners = _corners(objects)
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
     centre, radius = Vector((lo + hi) / 2.0), float(np.linalg.norm(hi - lo)) / 2.0 or 1.0
+    rotation = (-VIEW).to_track_quat("-Z", "Y")
+    in_view = (corners - np.array(centre)) @ np.array(rotation.to_matrix())  # camera x, y, z per corner
     cam_data = bpy.data.cameras.new("RECAD preview")
     cam_data.type = "ORTHO"
-    cam_data.ortho_scale = 2.1 * radius
+    cam_data.ortho_scale = 2.1 * max(np.abs(in_view[:, :2]).max(), 1e-6)  # a 5% margin around the parts
     cam_data.clip_end = 10.0 * radius + 100.0
     cam = bpy.data.objects.new("RECAD preview", cam_data)
     scene.collection.objects.link(cam)
     cam.location = centre + VIEW * (4.0 * radius)
-    cam.rotation_euler = (-VIEW).to_track_quat("-Z", "Y").to_euler()
+    cam.rotation_euler = rotation.to_euler()
     render_settings = scene.render
     saved = (scene.camera, render_settings.engine, render_settings.resolution_x, render_settings.resolution_y,
              render_settings.resolution_percentage, render_settings.filepath,

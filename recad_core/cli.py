@@ -1,4 +1,5 @@
-"""The `recad` command line: data import, synthesis and statistics, batch meshing, benchmarks.
+"""The `recad` command line: data import, synthesis and statistics, batch meshing, evaluation,
+benchmarks.
 
 Every user error (bad arguments, a missing input, a dataset with no models) is one line,
 `recad: error: ...`, on stderr and exit code 2, never a traceback. A model that cannot be
@@ -390,6 +391,116 @@ def _add_generation_parsers(commands, bench_commands) -> None:
     p.set_defaults(run=_cmd_bench_generate)
 
 
+# --- recad evaluate / bench evaluate / bench all -----------------------------------------
+
+def _named_dir(text: str) -> tuple[str, str]:
+    """NAME=DIR or DIR (named after the folder)."""
+    name, sep, folder = text.partition("=")
+    return (name, folder) if sep and name else (Path(text).name or text, text)
+
+
+def _protocol(args: argparse.Namespace):
+    import torch
+
+    from .evaluate import Protocol
+
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise UsageError("--device cuda: CUDA is not available; use --device cpu")
+    candidates = None if args.exact or (args.device == "cuda" and args.candidates is None) else (args.candidates or 4)
+    return Protocol(points=args.points, n_ref=args.n_ref, n_gen=args.n_gen, runs=args.runs, seed=args.seed,
+                    center=not args.no_center, device=args.device, candidates=candidates)
+
+
+def _print_progress(line: str) -> None:
+    print(line, flush=True)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import time
+
+    from . import evaluate as ev
+
+    clock = time.perf_counter()
+    protocol = _protocol(args)
+    if not args.generated and not args.generate:
+        raise UsageError("give --generated DIR (repeatable) or --generate N")
+    if args.baselines and not args.train:
+        raise UsageError("--baselines needs --train DIR")
+    for _, folder in args.generated or []:
+        if not Path(folder).is_dir():
+            raise UsageError(f"--generated {folder}: no such directory")
+    for option in ("reference", "train"):
+        folder = getattr(args, option)
+        if folder and not Path(folder).is_dir():
+            raise UsageError(f"--{option} {folder}: no such directory")
+    methods = [ev.load_set(folder, name) for name, folder in args.generated or []]
+    if args.generate:
+        from . import batch
+
+        out = _output_dir(args.generate_out)
+        batch.run_generate(_load_pipeline(args), out, args.generate, args.seed, "json", args.steps, args.sampler,
+                           args.mode, batch_size=args.batch_size, progress=False)
+        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps)"))
+    reference = ev.load_set(args.reference)
+    if reference.valid == 0:
+        raise UsageError(f"no valid models or meshes under {args.reference}")
+    train, train_keys = ev.train_keys_of(args.train) if args.train else ([], None)
+    if args.baselines:
+        count = methods[0].total if methods else 10000
+        methods.append(ev.models_set("resample training set (ceiling)", ev.resample_baseline(train, count, args.seed)))
+        methods.append(ev.models_set("random boxes + training sketches (floor)",
+                                     ev.random_boxes_baseline(train, count, args.seed)))
+    empty = [m.name for m in methods if m.valid == 0]
+    if empty:
+        raise UsageError(f"no valid models or meshes in: {', '.join(empty)}")
+    print(f"evaluating {', '.join(f'{m.name} ({m.valid} valid of {m.total})' for m in methods)} "
+          f"against {reference.name} ({reference.valid} valid)", flush=True)
+    result = ev.evaluate(methods, reference, protocol, train_keys, progress=_print_progress)
+    from .bench import hardware
+
+    result["hardware"] = hardware()
+    result["seconds"] = time.perf_counter() - clock
+    print(ev.format_table(result), end="")
+    print(f"total {result['seconds']:.0f} s")
+    _write_json(args.json, result)
+    return 0
+
+
+def _add_protocol_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--n-ref", type=_positive_int, default=2500, metavar="K", help="references per run (2500)")
+    p.add_argument("--n-gen", type=_positive_int, metavar="M", help="generated models per run (default: all valid)")
+    p.add_argument("--points", type=_positive_int, default=2000, metavar="P", help="points per cloud (2000)")
+    p.add_argument("--runs", type=_positive_int, default=3, metavar="R", help="runs averaged (3)")
+    p.add_argument("--no-center", action="store_true",
+                   help="scale clouds by max |p| without centring them (DeepCAD, SkexGen)")
+    search = p.add_mutually_exclusive_group()
+    search.add_argument("--candidates", type=_positive_int, metavar="K",
+                        help="exact pairs per row and column, best-estimated first (4; CPU default)")
+    search.add_argument("--exact", action="store_true", help="exact COV/MMD search (default on cuda)")
+    p.add_argument("--json", metavar="OUT", help="also write the result as JSON here")
+
+
+def _add_evaluate_parser(commands) -> None:
+    p = commands.add_parser("evaluate", help="COV, MMD, JSD, Valid, Novel, Unique against a reference set")
+    p.add_argument("--generated", action="append", type=_named_dir, metavar="[NAME=]DIR",
+                   help="a folder of *.recad.json or mesh files to evaluate (repeatable)")
+    p.add_argument("--generate", type=_positive_int, metavar="N", help="generate N models first and evaluate them")
+    p.add_argument("--generate-out", default="out/evaluate-generated", metavar="DIR",
+                   help="where --generate writes (out/evaluate-generated)")
+    p.add_argument("--reference", required=True, metavar="DIR", help="the reference models or meshes")
+    p.add_argument("--train", metavar="DIR", help="the training set (Novel; the baselines)")
+    p.add_argument("--baselines", action="store_true",
+                   help="add the resample-training-set and random-boxes rows (needs --train)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="subsets, samples, baselines, --generate (0)")
+    _add_protocol_options(p)
+    p.add_argument("--steps", type=_positive_int, default=25, metavar="K", help="--generate: sampling steps (25)")
+    p.add_argument("--sampler", choices=("pndm", "ddpm"), default="pndm")
+    p.add_argument("--mode", choices=("retrieval", "contour"), default="retrieval")
+    p.add_argument("--batch-size", type=_positive_int, default=256, metavar="B")
+    _add_model_options(p)
+    p.set_defaults(run=_cmd_evaluate)
+
+
 # --- parser ----------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
@@ -462,6 +573,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT", help="also write the result as JSON here")
     p.set_defaults(run=_cmd_bench_synth)
     _add_generation_parsers(commands, bench_commands)
+    _add_evaluate_parser(commands)
     add_train_parser(commands)
     return parser
 

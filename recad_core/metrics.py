@@ -3,11 +3,9 @@ evaluation): COV and MMD with Chamfer distance between surface point clouds, JSD
 occupancy distributions on a 28^3 grid, and Unique / Novel by model identity.
 
 Chamfer distance here is the sum of the two mean squared nearest-neighbour distances.
-Clouds are normalized one by one; by default (HNC-CAD's latest script) each is centred and
-divided by its largest |p|; `center=False` only scales (DeepCAD, SkexGen). This module is
-exact brute force over all pairs (torch.cdist in chunks): right for the few-thousand-pair
-checks used so far; the full 10,000 x 2,500 protocol needs the pruning the evaluation issue
-asks for.
+Clouds are normalized one by one; by default each is centred and divided by its largest |p|;
+`center=False` only scales (DeepCAD, SkexGen). `chamfer_matrix` is exact brute force over
+all pairs: the reference the pruned search of `evaluate.py` is tested against.
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ from .model import CADModel
 JSD_RESOLUTION = 28
 
 
-def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int) -> np.ndarray:
+def sample_surface(mesh: trimesh.Trimesh, count: int, seed: int | list[int]) -> np.ndarray:
     """`count` points uniformly on the mesh surface (trimesh's area-weighted sampler)."""
     points, _ = trimesh.sample.sample_surface(mesh, count, seed=seed)
     return np.asarray(points, np.float32)
@@ -55,19 +53,22 @@ def coverage_and_mmd(distances: torch.Tensor) -> tuple[float, float]:
 
 
 def occupancy(clouds: np.ndarray, resolution: int = JSD_RESOLUTION) -> np.ndarray:
-    """Normalized histogram of all points of all clouds on a resolution^3 grid over [-1, 1]^3."""
-    idx = np.clip(((clouds.reshape(-1, 3) + 1.0) / 2.0 * resolution).astype(int), 0, resolution - 1)
+    """Normalized counts of all points of all clouds at their nearest of resolution^3 grid
+    points spanning [-1, 1]^3 (spacing 2 / (resolution - 1)), as DeepCAD's and HNC-CAD's
+    `entropy_of_occupancy_grid` counts them (the nearest grid point is found per axis)."""
+    idx = np.clip(np.rint((clouds.reshape(-1, 3) + 1.0) / 2.0 * (resolution - 1)).astype(int), 0, resolution - 1)
     hist = np.bincount(np.ravel_multi_index(idx.T, (resolution,) * 3), minlength=resolution ** 3).astype(float)
     return hist / hist.sum()
 
 
 def jsd(p: np.ndarray, q: np.ndarray) -> float:
-    """Jensen-Shannon divergence (natural log) between two distributions."""
+    """Jensen-Shannon divergence in bits (log base 2, as the reference scripts) between two
+    distributions."""
     m = (p + q) / 2
 
     def kl(x, y):
         nz = x > 0
-        return float(np.sum(x[nz] * np.log(x[nz] / y[nz])))
+        return float(np.sum(x[nz] * np.log2(x[nz] / y[nz])))
 
     return (kl(p, m) + kl(q, m)) / 2
 

@@ -54,9 +54,18 @@ def test_coverage_counts_references_matched_by_some_generated_cloud():
     assert mmd == pytest.approx((0.1 + 4.0 + 6.0) / 3)
 
 
-def test_jsd_of_disjoint_distributions_is_log_two():
+def test_jsd_is_in_bits_so_disjoint_distributions_give_one():
     p, q = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    assert jsd(p, q) == pytest.approx(np.log(2))
+    assert jsd(p, q) == pytest.approx(1.0)
+
+
+def test_occupancy_counts_points_at_their_nearest_of_28_grid_points_spanning_the_cube():
+    # grid points are at -1 + k * 2/27; 0.0 lies between points 13 and 14, -1 and 1 are the end points
+    step = 2 / 27
+    cloud = np.array([[[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0], [-1 + 13.4 * step, -1.0, -1.0]]])
+    occ = occupancy(cloud).reshape(28, 28, 28)
+    assert occ[0, 0, 0] == pytest.approx(1 / 3) and occ[27, 27, 27] == pytest.approx(1 / 3)
+    assert occ[13, 0, 0] == pytest.approx(1 / 3)
 
 
 def test_normalized_clouds_fit_the_unit_cube_and_centring_is_optional():

@@ -1,0 +1,180 @@
+"""The evaluation protocol: the COV / MMD search against brute force, the known cases, sets of
+models and meshes, the baselines and `recad evaluate`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from recad_core.cli import main
+from recad_core.dedup import model_key
+from recad_core.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
+                                 pair_bounds, pair_estimates, random_boxes_baseline, resample_baseline,
+                                 sample_clouds)
+from recad_core.metrics import chamfer_matrix
+from recad_core.recad_json import save
+from recad_core.synth.generate import synth_model
+
+POINTS = 300
+
+
+@pytest.fixture(scope="module")
+def parts() -> list:
+    return [synth_model(7, i) for i in range(30)]
+
+
+@pytest.fixture(scope="module")
+def clouds(parts) -> tuple[np.ndarray, np.ndarray]:
+    """18 'generated' and 12 'reference' clouds of real parts (different parts, some alike)."""
+    meshes = models_set("parts", parts).meshes
+    return sample_clouds(meshes[:18], POINTS, 0, True), sample_clouds(meshes[18:], POINTS, 1, True)
+
+
+def brute_force(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return chamfer_matrix(torch.as_tensor(a), torch.as_tensor(b)).numpy().astype(np.float64)
+
+
+def test_exact_search_finds_the_brute_force_minima_both_ways(clouds, one_torch_thread):
+    a, b = clouds
+    d = brute_force(a, b)
+    found = nearest_matches(a, b, candidates=None, workers=1)
+    assert np.array_equal(found.row_arg, d.argmin(axis=1))
+    np.testing.assert_allclose(found.row_min, d.min(axis=1), rtol=1e-5)
+    np.testing.assert_allclose(found.col_min, d.min(axis=0), rtol=1e-5)
+    assert found.exact_pairs < d.size  # the bounds skipped some pairs
+
+
+def test_estimate_search_is_brute_force_when_every_pair_is_a_candidate(clouds, one_torch_thread):
+    a, b = clouds
+    d = brute_force(a, b)
+    found = nearest_matches(a, b, candidates=max(d.shape), workers=2)
+    assert np.array_equal(found.row_arg, d.argmin(axis=1))
+    np.testing.assert_allclose(found.col_min, d.min(axis=0), rtol=1e-5)
+    assert found.exact_pairs == d.size
+
+
+def test_default_estimate_search_agrees_with_the_exact_one_on_real_parts(clouds, one_torch_thread):
+    a, b = clouds
+    d = brute_force(a, b)
+    found = nearest_matches(a, b, workers=1)  # 4 candidates per row and column
+    assert found.exact_pairs < d.size
+    assert len(np.unique(found.row_arg)) == len(np.unique(d.argmin(axis=1)))
+    assert found.col_min.mean() == pytest.approx(d.min(axis=0).mean(), rel=1e-3)
+
+
+def test_bounds_never_exceed_the_chamfer_distance_and_estimates_follow_it(clouds, one_torch_thread):
+    a, b = clouds
+    rng = np.random.default_rng(5)
+    noise = np.clip(a + rng.normal(scale=0.05, size=a.shape), -1, 1).astype(np.float32)  # off-node points too
+    for x in (a, noise):
+        d = brute_force(x, b)
+        cx, cb = Clouds(x, workers=1), Clouds(b, workers=1)
+        bounds, estimates = pair_bounds(cx, cb).numpy(), pair_estimates(cx, cb).numpy()
+        assert (bounds <= d * (1 + 1e-5)).all()
+        assert bounds.mean() > 0.3 * d.mean()
+        assert np.corrcoef(estimates.ravel(), d.ravel())[0, 1] > 0.95
+
+
+def test_identical_sets_cover_everything_at_zero_distance(clouds, one_torch_thread):
+    a, _ = clouds
+    found = nearest_matches(a, a, candidates=None, workers=1)
+    assert np.array_equal(found.row_arg, np.arange(len(a)))
+    assert np.allclose(found.col_min, 0.0, atol=1e-7)
+
+
+def test_matches_do_not_depend_on_the_order_of_points(clouds, one_torch_thread):
+    a, b = clouds
+    rng = np.random.default_rng(3)
+    shuffled = np.stack([x[rng.permutation(len(x))] for x in a])
+    for candidates in (None, 4):
+        one = nearest_matches(a, b, candidates=candidates, workers=1)
+        other = nearest_matches(shuffled, b, candidates=candidates, workers=1)
+        assert np.array_equal(one.row_arg, other.row_arg)
+        np.testing.assert_allclose(one.col_min, other.col_min, rtol=1e-5)
+
+
+def test_the_cuda_path_chamfer_matches_brute_force(clouds):
+    a, b = clouds
+    got = _chamfer_torch(torch.as_tensor(a[0]), torch.as_tensor(b)).numpy()
+    np.testing.assert_allclose(got, brute_force(a[:1], b)[0], rtol=1e-4)
+
+
+def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(parts, one_torch_thread):
+    same = models_set("same", parts[:10])
+    result = evaluate([same], same, Protocol(points=POINTS, runs=2, n_ref=10, candidates=None))
+    row = result["rows"][0]
+    assert (row["COV"], row["MMD"], row["JSD"]) == (100.0, pytest.approx(0.0, abs=1e-5), pytest.approx(0.0, abs=1e-9))
+    assert [r["reference"] for r in row["runs"]] == [10, 10]
+    assert result["protocol"]["normalization"] == "centred, divided by max |p|"
+
+
+def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts, one_torch_thread):
+    gen, ref = models_set("gen", parts[:8]), models_set("ref", parts[8:30])
+    result = evaluate([gen], ref, Protocol(points=POINTS, runs=3, n_ref=6, center=False), train_keys=set())
+    row = result["rows"][0]
+    covs = [r["COV"] for r in row["runs"]]
+    assert [r["reference"] for r in row["runs"]] == [6, 6, 6]
+    assert row["COV"] == pytest.approx(np.mean(covs)) and row["COV_sd"] == pytest.approx(np.std(covs))
+    assert row["Novel"] == 100.0 and row["Unique"] == 100.0
+    assert result["protocol"]["normalization"] == "divided by max |p| (not centred)"
+
+
+def test_a_generate_folder_counts_valid_against_its_summary(tmp_path, parts):
+    for i, m in enumerate(parts[:4]):
+        save(m, tmp_path / f"{i}.recad.json")
+    (tmp_path / "summary.json").write_text(json.dumps({"total": 5, "valid": 4}))
+    s = load_set(tmp_path, "gen")
+    assert (s.valid, s.total, len(s.models)) == (4, 5, 4)
+
+
+def test_a_mesh_folder_keeps_the_closed_meshes(tmp_path):
+    trimesh.creation.box((1, 1, 1)).export(tmp_path / "a.stl")
+    trimesh.creation.icosphere().export(tmp_path / "b.obj")
+    open_mesh = trimesh.creation.box((1, 1, 1))
+    open_mesh.update_faces(np.arange(len(open_mesh.faces)) > 0)
+    open_mesh.export(tmp_path / "c.stl")
+    s = load_set(tmp_path)
+    assert (s.valid, s.total, s.models) == (2, 3, None)
+
+
+def test_resampling_the_training_set_is_never_novel_and_random_boxes_use_its_sketches(parts):
+    train = parts[:10]
+    keys = {model_key(m) for m in train}
+    assert all(model_key(m) in keys for m in resample_baseline(train, 20, seed=0))
+    sketches = {id(e.sketch) for m in train for e in m.extrusions}
+    for m in random_boxes_baseline(train, 20, seed=0):
+        assert m.extrusions[0].box.op.value == "union"
+        assert all(id(e.sketch) in sketches for e in m.extrusions)
+        assert all(-1 <= c <= 1 for e in m.extrusions for c in (*e.box.min, *e.box.max))
+    assert [len(m) for m in random_boxes_baseline(train, 5, 1)] == [len(m) for m in random_boxes_baseline(train, 5, 1)]
+
+
+def test_recad_evaluate_writes_the_table_and_its_protocol(tmp_path, parts, capsys, one_torch_thread):
+    gen, ref, train = tmp_path / "gen", tmp_path / "ref", tmp_path / "train"
+    for folder, chosen in ((gen, parts[:6]), (ref, parts[6:14]), (train, parts[:3] + parts[14:20])):
+        folder.mkdir()
+        for i, m in enumerate(chosen):
+            save(m, folder / f"{i}.recad.json")
+    out = tmp_path / "eval.json"
+    code = main(["evaluate", "--generated", f"mine={gen}", "--reference", str(ref), "--train", str(train),
+                 "--baselines", "--points", "200", "--runs", "2", "--n-ref", "5", "--json", str(out)])
+    assert code == 0
+    result = json.loads(out.read_text())
+    assert [r["method"] for r in result["rows"]] == ["mine", "resample training set (ceiling)",
+                                                     "random boxes + training sketches (floor)"]
+    assert result["rows"][0]["Novel"] == pytest.approx(50.0)  # 3 of the 6 are training parts
+    assert result["rows"][1]["Novel"] == 0.0
+    assert result["protocol"]["points"] == 200 and result["protocol"]["runs"] == 2
+    assert "| mine |" in capsys.readouterr().out
+
+
+def test_recad_evaluate_refuses_missing_inputs(tmp_path, capsys):
+    assert main(["evaluate", "--reference", str(tmp_path)]) == 2
+    assert main(["evaluate", "--generated", str(tmp_path / "nope"), "--reference", str(tmp_path)]) == 2
+    assert main(["evaluate", "--generated", str(tmp_path), "--reference", str(tmp_path), "--baselines"]) == 2
+    assert capsys.readouterr().err.count("recad: error:") == 3

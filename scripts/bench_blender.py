@@ -1,7 +1,7 @@
 """Timings of the Blender extension with the bpy module (the numbers in the README):
 
 - register(): enabling the installed extension in a fresh process (cold imports), median of N;
-- recad.generate_from_boxes on the 5-box table layout: the first call (loads the model) and
+- recad.generate_from_boxes on the 5-box table layout (examples/table_boxes.json): the first call (loads the model) and
   the median of warm calls;
 - the size of the zip without wheels (the full zip's size is printed by the build).
 
@@ -22,11 +22,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PKG = "bl_ext.user_default.recad"
-TABLE = [((60.0, 40.0, 72.5), (120.0, 80.0, 5.0)), ((8.0, 8.0, 35.5), (6.0, 6.0, 71.0)),
-         ((112.0, 8.0, 35.5), (6.0, 6.0, 71.0)), ((8.0, 72.0, 35.5), (6.0, 6.0, 71.0)),
-         ((112.0, 72.0, 35.5), (6.0, 6.0, 71.0))]
-
-
 def child_register() -> dict:
     import bpy
     import addon_utils  # importable once bpy is
@@ -43,8 +38,10 @@ def child_generate(runs: int) -> dict:
     import addon_utils  # importable once bpy is
 
     addon_utils.enable(PKG, default_set=True)
-    for location, size in TABLE:
-        bpy.ops.recad.add_extrusion_box(location=location, size=size)
+    for box in json.loads((ROOT / "examples" / "table_boxes.json").read_text()):
+        lo, hi = box["min"], box["max"]
+        bpy.ops.recad.add_extrusion_box(location=[(a + b) / 2 for a, b in zip(lo, hi)],
+                                        size=[b - a for a, b in zip(lo, hi)])
     times = []
     for _ in range(runs + 1):
         clock = time.perf_counter()

@@ -79,10 +79,16 @@ def add_box(location, size, direction="Z", op="UNION"):
     return bpy.context.active_object
 
 
-#: A table in centimetres: a 120 x 80 x 5 top on four 6 x 6 x 71 legs (the legs reach 1 into the top).
-TABLE = [((60.0, 40.0, 72.5), (120.0, 80.0, 5.0)), ((8.0, 8.0, 35.5), (6.0, 6.0, 71.0)),
-         ((112.0, 8.0, 35.5), (6.0, 6.0, 71.0)), ((8.0, 72.0, 35.5), (6.0, 6.0, 71.0)),
-         ((112.0, 72.0, 35.5), (6.0, 6.0, 71.0))]
+def layout_boxes(path: Path) -> list[tuple[tuple, tuple]]:
+    """(centre, size) of each box of a JSON box layout."""
+    import json
+
+    return [(tuple((a + b) / 2 for a, b in zip(box["min"], box["max"])),
+             tuple(b - a for a, b in zip(box["min"], box["max"]))) for box in json.loads(path.read_text())]
+
+
+#: The example table in centimetres: a 120 x 80 x 5 top on four 6 x 6 x 71 legs.
+TABLE = layout_boxes(ROOT / "examples" / "table_boxes.json")
 
 
 def add_table() -> list:

@@ -101,3 +101,59 @@ def test_saving_and_reloading_keeps_images_and_properties(blender, tmp_path):
         buf = np.empty(len(img.pixels), np.float32)
         img.pixels.foreach_get(buf)
         np.testing.assert_allclose(buf, pixels[img.name], atol=1 / 255)
+
+
+class FakeLayout:
+    """Records what a panel draws (a real UI layout exists only with a window)."""
+
+    def __init__(self, log: list):
+        self.log = log
+
+    def label(self, text="", icon="NONE"):
+        self.log.append(("label", text))
+
+    def operator(self, idname, text="", icon="NONE"):
+        self.log.append(("operator", idname))
+        return type("Props", (), {})()
+
+    def prop(self, data, name, **kw):
+        self.log.append(("prop", name))
+
+    def box(self):
+        return self
+
+    row = column = lambda self, **kw: self
+
+
+def draw_panel(context) -> list:
+    panel = bpy.types.VIEW3D_PT_recad
+    log: list = []
+    fake = type("Panel", (), {"layout": FakeLayout(log), "_draw_box": staticmethod(panel._draw_box),
+                              "_draw_result": staticmethod(panel._draw_result)})()
+    panel.draw(fake, context)
+    return log
+
+
+def test_the_panel_shows_the_active_box_and_the_result_extrusions(blender):
+    from types import SimpleNamespace
+
+    box = add_table()[0]
+    assert ("prop", "direction") in draw_panel(SimpleNamespace(active_object=box))
+    box.rotation_euler = (0.3, 0.0, 0.0)
+    bpy.context.scene.view_layers[0].update()
+    assert any(kind == "label" and "rotated" in text for kind, text in draw_panel(SimpleNamespace(active_object=box)))
+    box.rotation_euler = (0.0, 0.0, 0.0)
+    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
+    result = next(o for o in bpy.data.objects if o.recad.role == "RESULT")
+    log = draw_panel(SimpleNamespace(active_object=result))
+    assert log.count(("operator", "recad.edit_sketch")) == 5 and ("operator", "recad.export") in log
+
+
+def test_the_panel_says_what_is_missing(blender, monkeypatch):
+    from types import SimpleNamespace
+
+    deps = sys.modules[f"{PKG}.recad_blender.deps"]
+    monkeypatch.setitem(deps.REQUIRED, "recad_no_such_module", "recad-no-such-package")
+    log = draw_panel(SimpleNamespace(active_object=None))
+    assert ("label", "Missing: recad-no-such-package") in log
+    assert ("operator", "recad.generate") not in log

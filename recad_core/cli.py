@@ -429,8 +429,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     for _, folder in args.generated or []:
         if not Path(folder).is_dir():
             raise UsageError(f"--generated {folder}: no such directory")
-    for option in ("reference", "train"):
-        folder = getattr(args, option)
+    for option, folder in [("reference", f) for _, f in args.reference] + [("train", args.train)]:
         if folder and not Path(folder).is_dir():
             raise UsageError(f"--{option} {folder}: no such directory")
     methods = [ev.load_set(folder, name) for name, folder in args.generated or []]
@@ -441,9 +440,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         batch.run_generate(_load_pipeline(args), out, args.generate, args.seed, "json", args.steps, args.sampler,
                            args.mode, batch_size=args.batch_size, progress=False)
         methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps)"))
-    reference = ev.load_set(args.reference)
-    if reference.valid == 0:
-        raise UsageError(f"no valid models or meshes under {args.reference}")
+    references = [ev.load_set(folder, name) for name, folder in args.reference]
+    empty = [r.name for r in references if r.valid == 0]
+    if empty:
+        raise UsageError(f"no valid models or meshes in reference {', '.join(empty)}")
     train, train_keys = ev.train_keys_of(args.train) if args.train else ([], None)
     if args.baselines:
         count = methods[0].total if methods else 10000
@@ -453,9 +453,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     empty = [m.name for m in methods if m.valid == 0]
     if empty:
         raise UsageError(f"no valid models or meshes in: {', '.join(empty)}")
-    print(f"evaluating {', '.join(f'{m.name} ({m.valid} valid of {m.total})' for m in methods)} "
-          f"against {reference.name} ({reference.valid} valid)", flush=True)
-    result = ev.evaluate(methods, reference, protocol, train_keys, progress=_print_progress)
+    print(f"evaluating {', '.join(f'{m.name} ({m.valid} valid of {m.total})' for m in methods)} against "
+          f"{', '.join(f'{r.name} ({r.valid} valid)' for r in references)}", flush=True)
+    result = ev.evaluate(methods, references, protocol, train_keys, progress=_print_progress)
     from .bench import hardware
 
     result["hardware"] = hardware()
@@ -464,6 +464,50 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"total {result['seconds']:.0f} s")
     _write_json(args.json, result)
     return 0
+
+
+def _cmd_bench_evaluate(args: argparse.Namespace) -> int:
+    from .evaluate import bench_evaluate, format_bench_evaluate
+
+    result = bench_evaluate(args.count, args.n_ref, _protocol(args), args.seed)
+    print(format_bench_evaluate(result), end="")
+    _write_json(args.json, result)
+    return 0
+
+
+def _cmd_bench_all(args: argparse.Namespace) -> int:
+    """Every stage with its defaults (the evaluation at --eval-count), one JSON."""
+    from . import batch
+    from .evaluate import bench_evaluate, format_bench_evaluate
+    from .synth.generate import synth_model
+
+    models = [synth_model(0, i) for i in range(DEFAULT_COUNT)]
+    result = {"geometry": {"models": {"synthetic": True, "seed": 0, "count": len(models)}, **bench_geometry(models)}}
+    print(f"geometry throughput: {len(models)} models (synthetic, seed 0)\n" + format_bench(result["geometry"]), end="")
+    result["synth"] = bench_synth(2000, 0, os.cpu_count() or 1)
+    print(f"recad data synth: {result['synth']['models_per_s']:.1f} models/s (2000 models)")
+    result["generate"] = batch.bench_generate(_load_pipeline(args), 256)
+    print(batch.format_bench_generate(result["generate"]), end="")
+    result["evaluate"] = bench_evaluate(args.eval_count, args.n_ref, _protocol(args), 0)
+    print(format_bench_evaluate(result["evaluate"]), end="")
+    _write_json(args.json, result)
+    return 0
+
+
+def _add_bench_evaluate_parsers(bench_commands) -> None:
+    p = bench_commands.add_parser("evaluate", help="seconds of the evaluation protocol on procedural parts")
+    p.add_argument("--count", type=_positive_int, default=10000, metavar="N", help="generated models (10000)")
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    _add_protocol_options(p)
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.set_defaults(run=_cmd_bench_evaluate)
+    p = bench_commands.add_parser("all", help="geometry, synth, generate and evaluate benchmarks in one run")
+    p.add_argument("--eval-count", type=_positive_int, default=10000, metavar="N",
+                   help="generated models of the evaluation benchmark (10000)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="the evaluation's sets and samples (0)")
+    _add_protocol_options(p)
+    _add_model_options(p)
+    p.set_defaults(run=_cmd_bench_all)
 
 
 def _add_protocol_options(p: argparse.ArgumentParser) -> None:
@@ -487,7 +531,8 @@ def _add_evaluate_parser(commands) -> None:
     p.add_argument("--generate", type=_positive_int, metavar="N", help="generate N models first and evaluate them")
     p.add_argument("--generate-out", default="out/evaluate-generated", metavar="DIR",
                    help="where --generate writes (out/evaluate-generated)")
-    p.add_argument("--reference", required=True, metavar="DIR", help="the reference models or meshes")
+    p.add_argument("--reference", required=True, action="append", type=_named_dir, metavar="[NAME=]DIR",
+                   help="the reference models or meshes (repeatable: one table each)")
     p.add_argument("--train", metavar="DIR", help="the training set (Novel; the baselines)")
     p.add_argument("--baselines", action="store_true",
                    help="add the resample-training-set and random-boxes rows (needs --train)")
@@ -574,6 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_bench_synth)
     _add_generation_parsers(commands, bench_commands)
     _add_evaluate_parser(commands)
+    _add_bench_evaluate_parsers(bench_commands)
     add_train_parser(commands)
     return parser
 

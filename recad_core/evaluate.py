@@ -279,17 +279,17 @@ def _scan(bounds: np.ndarray, order: np.ndarray, best: float, exact: Callable[[n
     return best, arg
 
 
-def nearest_matches(a: np.ndarray, b: np.ndarray, device: str = "cpu", candidates: int | None = CANDIDATES,
-                    nodes: int = NODES, workers: int = WORKERS) -> Matches:
+def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, device: str = "cpu",
+                    candidates: int | None = CANDIDATES, nodes: int = NODES, workers: int = WORKERS) -> Matches:
     """COV / MMD minima between generated clouds a (M, n, 3) and references b (K, n, 3).
     With `candidates` = k, each row and column takes exact distances of its k best-estimated
     pairs (plus any pair already known); with None, the exact search (see the module
-    docstring)."""
+    docstring). Arrays are wrapped in `Clouds` here; pass `Clouds` to reuse their fields."""
+    ca = a if isinstance(a, Clouds) else Clouds(a, device, nodes, workers)
+    cb = b if isinstance(b, Clouds) else Clouds(b, device, nodes, workers)
     clock = time.perf_counter()
-    ca, cb = Clouds(a, device, nodes, workers), Clouds(b, device, nodes, workers)
-    order_by = pair_estimates(ca, cb) if candidates else pair_bounds(ca, cb)
-    order_by = order_by.numpy()
-    seconds = {"fields": time.perf_counter() - clock}
+    order_by = (pair_estimates(ca, cb) if candidates else pair_bounds(ca, cb)).numpy()
+    seconds = {"estimates": time.perf_counter() - clock}
     clock = time.perf_counter()
     known: dict[tuple[int, int], float] = {}
 
@@ -302,7 +302,7 @@ def nearest_matches(a: np.ndarray, b: np.ndarray, device: str = "cpu", candidate
     m, k = order_by.shape
     row_arg, row_min = np.empty(m, np.int64), np.empty(m)
     col_min = np.full(k, np.inf)
-    block = 1 if device == "cpu" else 64
+    block = 1 if ca.device == "cpu" else 64
 
     def row(i: int) -> None:
         if candidates:
@@ -314,7 +314,7 @@ def nearest_matches(a: np.ndarray, b: np.ndarray, device: str = "cpu", candidate
             row_min[i], pos = _scan(order_by[i], order, np.inf, lambda js: pairs(i, js), block)
             row_arg[i] = order[pos]
 
-    with ThreadPoolExecutor(workers if device == "cpu" else 1) as pool:
+    with ThreadPoolExecutor(workers if ca.device == "cpu" else 1) as pool:
         list(pool.map(row, range(m), chunksize=64))
     for (i, j), v in known.items():
         col_min[j] = min(col_min[j], v)
@@ -359,46 +359,57 @@ def _subset(rng: np.random.Generator, n: int, limit: int | None) -> np.ndarray:
     return np.sort(rng.choice(n, limit, replace=False)) if limit is not None and n > limit else np.arange(n)
 
 
-def evaluate(methods: Sequence[EvalSet], reference: EvalSet, protocol: Protocol,
+def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
+    row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
+           "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
+    for metric in ("COV", "MMD", "JSD"):
+        values = [r[metric] for r in per_run]
+        row[metric], row[metric + "_sd"] = float(np.mean(values)), float(np.std(values))
+    if method.models:
+        unique, novel = unique_and_novel(method.models, train_keys or set())
+        row["Unique"], row["Novel"] = 100 * unique, (100 * novel if train_keys is not None else None)
+    return row
+
+
+def evaluate(methods: Sequence[EvalSet], references: Sequence[EvalSet], protocol: Protocol,
              train_keys: set[str] | None = None, progress: Callable[[str], None] | None = None) -> dict:
-    """The table's rows for every method against one reference set, with per-run values."""
+    """One table per reference set, a row per method with its per-run values. A method's
+    clouds of a run (and their fields) serve every reference."""
     say = progress or (lambda _: None)
     rng = np.random.default_rng(protocol.seed)
-    runs: list[dict[str, dict]] = []
+    runs: dict[tuple[str, str], list[dict]] = {}
+    ref_seconds = {ref.name: 0.0 for ref in references}
     for run in range(protocol.runs):
-        ref_idx = _subset(rng, reference.valid, protocol.n_ref)
-        ref = sample_clouds([reference.meshes[i] for i in ref_idx], protocol.points, run, protocol.center)
-        ref_occ = occupancy(ref)
-        runs.append({})
+        refs = []
+        for reference in references:
+            clock = time.perf_counter()
+            idx = _subset(rng, reference.valid, protocol.n_ref)
+            points = sample_clouds([reference.meshes[i] for i in idx], protocol.points, run, protocol.center)
+            refs.append((reference, Clouds(points, protocol.device), occupancy(points)))
+            ref_seconds[reference.name] += time.perf_counter() - clock
         for method in methods:
             clock = time.perf_counter()
-            gen_idx = _subset(rng, method.valid, protocol.n_gen)
-            gen = sample_clouds([method.meshes[i] for i in gen_idx], protocol.points, run, protocol.center)
+            idx = _subset(rng, method.valid, protocol.n_gen)
+            points = sample_clouds([method.meshes[i] for i in idx], protocol.points, run, protocol.center)
             sampled = time.perf_counter() - clock
-            found = nearest_matches(gen, ref, protocol.device, protocol.candidates)
-            runs[-1][method.name] = {
-                "COV": 100 * len(np.unique(found.row_arg)) / len(ref), "MMD": 100 * float(found.col_min.mean()),
-                "JSD": 100 * jsd(occupancy(gen), ref_occ), "generated": len(gen), "reference": len(ref),
-                "exact_pairs": found.exact_pairs, "all_pairs": len(gen) * len(ref),
-                "seconds": {"sampling": sampled, **found.seconds, "total": time.perf_counter() - clock}}
-            r = runs[-1][method.name]
-            say(f"run {run + 1}/{protocol.runs} {method.name}: COV {r['COV']:.2f} MMD {r['MMD']:.3f} "
-                f"JSD {r['JSD']:.3f}; {r['exact_pairs']:,} exact pairs of {r['all_pairs']:,}, "
-                f"{r['seconds']['total']:.0f} s")
-    rows = []
-    for method in methods:
-        per_run = [run[method.name] for run in runs]
-        row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
-               "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
-        for metric in ("COV", "MMD", "JSD"):
-            values = [r[metric] for r in per_run]
-            row[metric], row[metric + "_sd"] = float(np.mean(values)), float(np.std(values))
-        if method.models is not None and method.models:
-            unique, novel = unique_and_novel(method.models, train_keys or set())
-            row["Unique"], row["Novel"] = 100 * unique, (100 * novel if train_keys is not None else None)
-        rows.append(row)
-    return {"protocol": protocol.describe(), "reference": {"name": reference.name, "models": reference.total,
-                                                           "valid": reference.valid}, "rows": rows}
+            gen = Clouds(points, protocol.device)
+            prepared = {"sampling": sampled, "fields": time.perf_counter() - clock - sampled}
+            gen_occ = occupancy(points)
+            for reference, ref, ref_occ in refs:
+                found = nearest_matches(gen, ref, candidates=protocol.candidates)
+                seconds = {**prepared, **found.seconds}
+                r = {"COV": 100 * len(np.unique(found.row_arg)) / len(ref.points),
+                     "MMD": 100 * float(found.col_min.mean()), "JSD": 100 * jsd(gen_occ, ref_occ),
+                     "generated": len(points), "reference": len(ref.points), "exact_pairs": found.exact_pairs,
+                     "all_pairs": len(points) * len(ref.points), "seconds": {**seconds, "total": sum(seconds.values())}}
+                runs.setdefault((method.name, reference.name), []).append(r)
+                say(f"run {run + 1}/{protocol.runs} {method.name} vs {reference.name}: COV {r['COV']:.2f} "
+                    f"MMD {r['MMD']:.3f} JSD {r['JSD']:.3f}; {r['exact_pairs']:,} exact pairs of "
+                    f"{r['all_pairs']:,}, {r['seconds']['total']:.0f} s")
+    tables = [{"reference": {"name": ref.name, "models": ref.total, "valid": ref.valid,
+                             "seconds_clouds": ref_seconds[ref.name]},
+               "rows": [_row(m, runs[m.name, ref.name], train_keys) for m in methods]} for ref in references]
+    return {"protocol": protocol.describe(), "tables": tables}
 
 
 def _cell(value: float | None, sd: float | None = None, digits: int = 2) -> str:
@@ -408,20 +419,60 @@ def _cell(value: float | None, sd: float | None = None, digits: int = 2) -> str:
 
 
 def format_table(result: dict) -> str:
-    """The rows as a Markdown table (mean ± sd over runs)."""
-    p = result["protocol"]
-    lines = [f"reference: {result['reference']['name']} ({result['reference']['valid']} valid); {p['runs']} run(s), "
-             f"{p['points']} points, normalization: {p['normalization']}",
-             "| method | COV % | MMD x100 | JSD x100 | Valid % | Novel % | Unique % | exact pairs | seconds |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for r in result["rows"]:
-        exact = sum(x["exact_pairs"] for x in r["runs"]) / sum(x["all_pairs"] for x in r["runs"])
-        lines.append(f"| {r['method']} | {_cell(r['COV'], r['COV_sd'])} | {_cell(r['MMD'], r['MMD_sd'], 3)} | "
-                     f"{_cell(r['JSD'], r['JSD_sd'], 3)} | {_cell(r['Valid'])} | {_cell(r.get('Novel'), None, 1)} | "
-                     f"{_cell(r.get('Unique'), None, 1)} | {100 * exact:.3f}% | {r['seconds']:.0f} |")
-    return "\n".join(lines) + "\n"
+    """Each reference's rows as a Markdown table (mean ± sd over runs)."""
+    p, lines = result["protocol"], []
+    for table in result["tables"]:
+        ref = table["reference"]
+        lines += [f"reference: {ref['name']} ({ref['valid']} valid); {p['runs']} run(s), {p['points']} points, "
+                  f"normalization: {p['normalization']}; search: {p['cov_mmd_search']}",
+                  "| method | COV % | MMD x100 | JSD x100 | Valid % | Novel % | Unique % | exact pairs | seconds |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in table["rows"]:
+            exact = sum(x["exact_pairs"] for x in r["runs"]) / sum(x["all_pairs"] for x in r["runs"])
+            lines.append(f"| {r['method']} | {_cell(r['COV'], r['COV_sd'])} | {_cell(r['MMD'], r['MMD_sd'], 3)} | "
+                         f"{_cell(r['JSD'], r['JSD_sd'], 3)} | {_cell(r['Valid'])} | "
+                         f"{_cell(r.get('Novel'), None, 1)} | {_cell(r.get('Unique'), None, 1)} | "
+                         f"{100 * exact:.3f}% | {r['seconds']:.0f} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def train_keys_of(folder: str | Path) -> tuple[list[CADModel], set[str]]:
     models = [m for _, m in load_models(iter_model_paths(folder)) if isinstance(m, CADModel)]
     return models, {model_key(m) for m in models}
+
+
+def bench_evaluate(count: int, n_ref: int, protocol: Protocol, seed: int = 0) -> dict:
+    """Seconds of the protocol on procedural parts (`count` 'generated' ones of seed+2 against
+    `n_ref` references of seed+1), so it runs with no data: building the meshes, then per run
+    the sampling, the distance fields and estimates, and the exact pairs."""
+    from .bench import hardware
+    from .synth.generate import synth_model
+
+    clock = time.perf_counter()
+    generated = models_set("generated", [synth_model(seed + 2, i) for i in range(count)])
+    reference = models_set("reference", [synth_model(seed + 1, i) for i in range(n_ref)])
+    meshes = time.perf_counter() - clock
+    result = evaluate([generated], [reference], protocol)
+    runs = result["tables"][0]["rows"][0]["runs"]
+    return {"hardware": {**hardware(), "torch_threads": torch.get_num_threads()}, "protocol": result["protocol"],
+            "seconds_reference_clouds": result["tables"][0]["reference"]["seconds_clouds"],
+            "generated": generated.valid, "reference": reference.valid, "seconds_meshes": meshes,
+            "runs": [{"exact_pairs": r["exact_pairs"], "all_pairs": r["all_pairs"], **r["seconds"]} for r in runs],
+            "seconds_protocol": sum(r["seconds"]["total"] for r in runs),
+            "seconds_total": time.perf_counter() - clock}
+
+
+def format_bench_evaluate(result: dict) -> str:
+    lines = [f"evaluation protocol: {result['generated']} generated vs {result['reference']} references, "
+             f"{result['protocol']['points']} points, {len(result['runs'])} runs, {result['protocol']['cov_mmd_search']}",
+             f"meshes built and checked: {result['seconds_meshes']:.1f} s",
+             f"{'run':<5}{'sampling':>10}{'fields':>9}{'estimates':>11}{'exact':>9}{'total':>9}{'exact pairs':>14}"]
+    for k, r in enumerate(result["runs"], 1):
+        lines.append(f"{k:<5}{r['sampling']:>10.1f}{r['fields']:>9.1f}{r['estimates']:>11.1f}{r['exact']:>9.1f}"
+                     f"{r['total']:>9.1f}{r['exact_pairs']:>14,}")
+    hw = result["hardware"]
+    lines.append(f"reference clouds and fields: {result['seconds_reference_clouds']:.1f} s over the runs")
+    lines.append(f"protocol {result['seconds_protocol']:.0f} s, with the meshes {result['seconds_total']:.0f} s; "
+                 f"hardware: {hw['cpu_count']} CPUs, {hw['platform']}, Python {hw['python']}")
+    return "\n".join(lines) + "\n"

@@ -106,8 +106,8 @@ def test_the_cuda_path_chamfer_matches_brute_force(clouds):
 
 def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(parts, one_torch_thread):
     same = models_set("same", parts[:10])
-    result = evaluate([same], same, Protocol(points=POINTS, runs=2, n_ref=10, candidates=None))
-    row = result["rows"][0]
+    result = evaluate([same], [same], Protocol(points=POINTS, runs=2, n_ref=10, candidates=None))
+    row = result["tables"][0]["rows"][0]
     assert (row["COV"], row["MMD"], row["JSD"]) == (100.0, pytest.approx(0.0, abs=1e-5), pytest.approx(0.0, abs=1e-9))
     assert [r["reference"] for r in row["runs"]] == [10, 10]
     assert result["protocol"]["normalization"] == "centred, divided by max |p|"
@@ -115,8 +115,8 @@ def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(p
 
 def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts, one_torch_thread):
     gen, ref = models_set("gen", parts[:8]), models_set("ref", parts[8:30])
-    result = evaluate([gen], ref, Protocol(points=POINTS, runs=3, n_ref=6, center=False), train_keys=set())
-    row = result["rows"][0]
+    result = evaluate([gen], [ref], Protocol(points=POINTS, runs=3, n_ref=6, center=False), train_keys=set())
+    row = result["tables"][0]["rows"][0]
     covs = [r["COV"] for r in row["runs"]]
     assert [r["reference"] for r in row["runs"]] == [6, 6, 6]
     assert row["COV"] == pytest.approx(np.mean(covs)) and row["COV_sd"] == pytest.approx(np.std(covs))
@@ -161,16 +161,19 @@ def test_recad_evaluate_writes_the_table_and_its_protocol(tmp_path, parts, capsy
         for i, m in enumerate(chosen):
             save(m, folder / f"{i}.recad.json")
     out = tmp_path / "eval.json"
-    code = main(["evaluate", "--generated", f"mine={gen}", "--reference", str(ref), "--train", str(train),
-                 "--baselines", "--points", "200", "--runs", "2", "--n-ref", "5", "--json", str(out)])
+    code = main(["evaluate", "--generated", f"mine={gen}", "--reference", str(ref), "--reference", f"again={ref}",
+                 "--train", str(train), "--baselines", "--points", "200", "--runs", "2", "--n-ref", "5",
+                 "--json", str(out)])
     assert code == 0
     result = json.loads(out.read_text())
-    assert [r["method"] for r in result["rows"]] == ["mine", "resample training set (ceiling)",
-                                                     "random boxes + training sketches (floor)"]
-    assert result["rows"][0]["Novel"] == pytest.approx(50.0)  # 3 of the 6 are training parts
-    assert result["rows"][1]["Novel"] == 0.0
+    rows = result["tables"][0]["rows"]
+    assert [r["method"] for r in rows] == ["mine", "resample training set (ceiling)",
+                                           "random boxes + training sketches (floor)"]
+    assert rows[0]["Novel"] == pytest.approx(50.0)  # 3 of the 6 are training parts
+    assert rows[1]["Novel"] == 0.0
     assert result["protocol"]["points"] == 200 and result["protocol"]["runs"] == 2
-    assert "| mine |" in capsys.readouterr().out
+    assert [t["reference"]["name"] for t in result["tables"]] == ["ref", "again"]
+    assert capsys.readouterr().out.count("| mine |") == 2
 
 
 def test_recad_evaluate_refuses_missing_inputs(tmp_path, capsys):

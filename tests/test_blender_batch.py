@@ -55,6 +55,10 @@ def test_a_json_box_layout_becomes_box_empties_and_fills_them(blender, tmp_path)
     assert len(boxes) == 5 and json.loads((out / "summary.json").read_text())["from_boxes"]
     mesh = trimesh.load(out / "0.stl", force="mesh")
     np.testing.assert_allclose(mesh.bounds, [[0.0, 0.0, 0.0], [120.0, 80.0, 75.0]], atol=0.5)  # top and legs
+    blend_only = tmp_path / "blend_only"
+    assert package().cli_main(["generate", "--from-boxes", "--format", "blend", "--out", str(blend_only),
+                               "--no-preview"]) == 0
+    assert sorted(p.name for p in blend_only.iterdir()) == ["results.blend", "summary.json"]
     bad = tmp_path / "bad.json"
     bad.write_text('[{"min": [0, 0, 0], "max": [1, 1, 1], "direction": "w", "op": "union"}]')
     assert package().cli_main(["generate", "--boxes", str(bad), "--out", str(out)]) == 1

@@ -74,6 +74,13 @@ def _set_extrusion(obj, model: CADModel, index: int) -> None:
         write_raster(obj.recad.sketch, raster)
 
 
+def _add_extrusion(result, model: CADModel, index: int, collection) -> None:
+    child = _new_object(f"{result.name}.{index}", _extrusion_manifold(model, index), model, collection, "EXTRUSION")
+    child.parent = result
+    child.hide_viewport = child.hide_render = True
+    _set_extrusion(child, model, index)
+
+
 def add_result(scene, model: CADModel, manifold: Manifold, group: str, name: str = "RECAD Result"):
     """The result object (the combined solid) with its extrusions as hidden children."""
     coll = results_collection(scene)
@@ -81,10 +88,7 @@ def add_result(scene, model: CADModel, manifold: Manifold, group: str, name: str
     result.recad.group = group
     result.recad.model = dumps(model)
     for i in range(len(model)):
-        child = _new_object(f"{result.name}.{i}", _extrusion_manifold(model, i), model, coll, "EXTRUSION")
-        child.parent = result
-        child.hide_viewport = child.hide_render = True
-        _set_extrusion(child, model, i)
+        _add_extrusion(result, model, i, coll)
     return result
 
 
@@ -106,13 +110,10 @@ def update_result(result, model: CADModel, manifold: Manifold) -> None:
     result.recad.model = dumps(model)
     for i in range(len(model)):
         if i < len(old):
-            child = old[i]
-            fill_mesh(child.data, _extrusion_manifold(model, i), model)
+            fill_mesh(old[i].data, _extrusion_manifold(model, i), model)
+            _set_extrusion(old[i], model, i)
         else:
-            child = _new_object(f"{result.name}.{i}", _extrusion_manifold(model, i), model, coll, "EXTRUSION")
-            child.parent = result
-            child.hide_viewport = child.hide_render = True
-        _set_extrusion(child, model, i)
+            _add_extrusion(result, model, i, coll)
     for child in old[len(model):]:
         remove_object(child)
 

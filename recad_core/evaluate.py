@@ -1,5 +1,5 @@
 """The evaluation protocol behind `recad evaluate`: sets of models or meshes, their surface
-clouds, an exact COV / MMD search that skips most Chamfer pairs, and the Table-1 rows.
+clouds, a COV / MMD search that computes few of the Chamfer pairs, and the Table-1 rows.
 
 Protocol (HNC-CAD's `gen/eval_cad.py` defaults, as the paper uses them): 2,000 points per
 model, sampled with trimesh from the checked mesh; each cloud normalized on its own
@@ -8,7 +8,8 @@ distances; COV = share of references that are some generated cloud's nearest; MM
 over references of the nearest generated cloud's distance; JSD between the two sets' point
 counts on a 28^3 grid (`metrics.occupancy`); MMD and JSD are reported x100. Each of the runs
 draws a fresh subset of at most `n_ref` references (and `n_gen` generated models) and fresh
-surface samples; results are the runs' mean and standard deviation.
+surface samples (model i of every set draws from (run, i), so a set against itself gives
+COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation.
 
 **The COV / MMD search.** All 25 million Chamfer pairs of the full protocol would take days
 on two cores (one exact pair is about 2 ms with a KD-tree), but COV needs only each generated

@@ -27,4 +27,4 @@ fi
 "$R" evaluate --generated "RECAD retrieval=$OUT/recad" --reference "synthetic held-out=data/reference" \
     --n-gen 1000 --n-ref 500 --runs 1 --json "$OUT/agreement-default.json"
 "$R" bench all --json "$OUT/bench.json" | tee "$OUT/bench.txt"
-"$R" preview "$OUT/recad" --out "$OUT/gallery.png" --count 24 --columns 12 --size 128 --seed 1
+"$R" preview "$OUT/recad" --out docs/results-gallery.png --count 24 --columns 12 --size 128 --seed 1

@@ -181,3 +181,18 @@ def test_recad_evaluate_refuses_missing_inputs(tmp_path, capsys):
     assert main(["evaluate", "--generated", str(tmp_path / "nope"), "--reference", str(tmp_path)]) == 2
     assert main(["evaluate", "--generated", str(tmp_path), "--reference", str(tmp_path), "--baselines"]) == 2
     assert capsys.readouterr().err.count("recad: error:") == 3
+
+
+def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, one_torch_thread):
+    ref = tmp_path / "ref"
+    ref.mkdir()
+    for i, m in enumerate(parts[:6]):
+        save(m, ref / f"{i}.recad.json")
+    gen, out = tmp_path / "gen", tmp_path / "eval.json"
+    code = main(["evaluate", "--generate", "4", "--steps", "1", "--generate-out", str(gen), "--reference", str(ref),
+                 "--points", "100", "--runs", "1", "--json", str(out)])
+    assert code == 0
+    summary = json.loads((gen / "summary.json").read_text())
+    row = json.loads(out.read_text())["tables"][0]["rows"][0]
+    assert row["method"] == "RECAD (retrieval, 1 steps)" and row["models"] == 4
+    assert row["Valid"] == pytest.approx(100 * summary["valid"] / 4)

@@ -71,6 +71,7 @@ def add_boxes_from_json(context, path: Path) -> list:
 
 
 def generate(args: argparse.Namespace) -> dict:
+    from ..recad_core.recad_json import write_atomic
     from . import render_preview
     from .box_empties import scene_boxes
     from .generation import export_result, generate_from_boxes, generate_random
@@ -107,7 +108,7 @@ def generate(args: argparse.Namespace) -> dict:
                "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
                "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,
                "results": [r.name for r in outcome.results]}
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(args.out / "summary.json", json.dumps(summary, indent=2) + "\n")  # last: marks a finished run
     print(outcome.describe(f"recad generate -> {args.out}"))
     return summary
 

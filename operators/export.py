@@ -42,7 +42,8 @@ class RECAD_OT_export(RecadOperator, bpy.types.Operator):
 
     def invoke(self, context, event):
         if not self.filepath:
-            self.filepath = bpy.path.ensure_ext(active_result(context).name or "recad", "." + self.format.lower())
+            name = bpy.path.clean_name(_targets(context)[0].name)
+            self.filepath = bpy.path.ensure_ext(name, "." + self.format.lower())
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
 

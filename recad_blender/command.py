@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import bpy
+import numpy as np
 
 from ..recad_core.errors import RecadError, ValidationError
 from . import deps
@@ -46,27 +47,21 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def add_boxes_from_json(context, path: Path) -> list:
-    """Box empties for a JSON box layout (the format `recad generate --boxes` reads)."""
+    """Box empties for a JSON box layout, checked by the rules `recad generate --boxes` applies."""
+    from ..recad_core.normalize import normalized_boxes
     from ..recad_core.recad_json import read_json
     from .box_empties import add_box_empty
 
     boxes = read_json(path, "boxes file ")
-    if not isinstance(boxes, list) or not boxes:
-        raise ValidationError(f"boxes file {path}: expected a non-empty list of {{min, max, direction, op}}")
+    try:
+        normalized_boxes(boxes)
+    except ValidationError as exc:
+        raise ValidationError(f"boxes file {path}: {exc}") from None
     made = []
-    for i, box in enumerate(boxes):
-        try:
-            lo, hi = [float(x) for x in box["min"]], [float(x) for x in box["max"]]
-            direction, op = str(box["direction"]).upper(), str(box["op"]).upper()
-            if direction not in ("X", "Y", "Z") or op not in ("UNION", "SUBTRACT") or len(lo) != 3 or len(hi) != 3:
-                raise ValueError
-        except (KeyError, TypeError, ValueError):
-            raise ValidationError(f"boxes file {path}: box {i} needs min and max (3 numbers each), "
-                                  "direction x|y|z and op union|subtract") from None
-        size = [b - a for a, b in zip(lo, hi)]
-        if min(size) <= 0:
-            raise ValidationError(f"boxes file {path}: box {i} has max <= min along an axis ({lo} .. {hi})")
-        made.append(add_box_empty(context, [(a + b) / 2 for a, b in zip(lo, hi)], size, direction, op))
+    for box in boxes:
+        lo, hi = np.asarray(box["min"], float), np.asarray(box["max"], float)
+        made.append(add_box_empty(context, (lo + hi) / 2, hi - lo, str(box["direction"]).upper(),
+                                  str(box["op"]).upper()))
     return made
 
 

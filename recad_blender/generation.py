@@ -159,7 +159,8 @@ def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress |
     return Outcome(results=[result])
 
 
-def _extrusion_target(extrusion_obj) -> tuple[object, int]:
+def _extrusion_target(extrusion_obj) -> tuple[object, CADModel, int]:
+    """The extrusion's result, the result's model, and the extrusion's index in it."""
     result = extrusion_obj.parent
     if extrusion_obj.recad.role != "EXTRUSION" or result is None or result.recad.role != "RESULT":
         raise ValidationError(f"'{extrusion_obj.name}' is not an extrusion of a RECAD result")
@@ -167,14 +168,14 @@ def _extrusion_target(extrusion_obj) -> tuple[object, int]:
     index = extrusion_obj.recad.order
     if not 0 <= index < len(model):
         raise ValidationError(f"'{extrusion_obj.name}' is extrusion {index}, but its result has {len(model)}")
-    return result, index
+    return result, model, index
 
 
 def prepare_sketch_edit(extrusion_obj, resolution: int):
     """Bring the extrusion's sketch image to `resolution` for painting (unpainted images are
     drawn afresh from the sketch's loops; painted ones are enlarged) and pack it."""
-    result, index = _extrusion_target(extrusion_obj)
-    sketch = result_model(result).extrusions[index].sketch
+    _, model, index = _extrusion_target(extrusion_obj)
+    sketch = model.extrusions[index].sketch
     image = extrusion_obj.recad.sketch
     if image is None:
         raise ValidationError(f"'{extrusion_obj.name}' has no sketch image")
@@ -188,13 +189,12 @@ def prepare_sketch_edit(extrusion_obj, resolution: int):
 def apply_sketch_edit(extrusion_obj) -> CADModel:
     """Contour-extract the painted image and rebuild the extrusion and its result's Booleans.
     Nothing changes when the painted sketch is empty or the model would not be valid."""
-    result, index = _extrusion_target(extrusion_obj)
+    result, model, index = _extrusion_target(extrusion_obj)
     raster = image_raster(extrusion_obj.recad.sketch)
     if not raster.any():
         raise ValidationError("the painted sketch is empty (all black): paint material in white")
     if raster.shape[0] < 32:
         raise ValidationError(f"the sketch image is {raster.shape[0]} px across; paint at 32 px or more")
-    model = result_model(result)
     exts = list(model.extrusions)
     exts[index] = Extrusion(exts[index].box, Sketch.from_raster(raster))
     edited_before = set(model.provenance.get("edited", []))

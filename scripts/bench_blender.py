@@ -38,10 +38,7 @@ def child_generate(runs: int) -> dict:
     import addon_utils  # importable once bpy is
 
     addon_utils.enable(PKG, default_set=True)
-    for box in json.loads((ROOT / "examples" / "table_boxes.json").read_text()):
-        lo, hi = box["min"], box["max"]
-        bpy.ops.recad.add_extrusion_box(location=[(a + b) / 2 for a, b in zip(lo, hi)],
-                                        size=[b - a for a, b in zip(lo, hi)])
+    sys.modules[PKG].recad_blender.command.add_boxes_from_json(bpy.context, ROOT / "examples" / "table_boxes.json")
     times = []
     for _ in range(runs + 1):
         clock = time.perf_counter()

@@ -1,19 +1,24 @@
-"""Mesh files from solids (trimesh writes every format), and the read-back check that makes
-an exported model count as valid: the file must load again as a closed manifold."""
+"""Mesh files from solids (trimesh writes every format). What makes an exported part valid
+is `validity.py`."""
 
 from __future__ import annotations
 
-import io
+import struct
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import trimesh
-from manifold3d import Manifold, Mesh
+from manifold3d import Manifold
 
 from .model import Normalization
 from .recad_json import write_atomic
 
 FORMATS = ("stl", "obj", "ply", "glb", "3mf")
+#: What trimesh's readers raise on bytes that are not a mesh of the format they were told
+#: (truncated or foreign files): parsing, unpacking, decoding and zip errors.
+MESH_READ_ERRORS = (ValueError, KeyError, IndexError, TypeError, struct.error, UnicodeDecodeError,
+                    zipfile.BadZipFile, OSError)
 
 
 def to_trimesh(solid: Manifold, normalization: Normalization | None = None) -> trimesh.Trimesh:
@@ -44,18 +49,3 @@ def export_mesh(solid: Manifold, path: str | Path, fmt: str | None = None,
     fmt = fmt or path.suffix.lstrip(".").lower()
     write_atomic(path, mesh_bytes(solid, fmt, normalization))
     return path
-
-
-def read_back_problem(data: bytes, fmt: str) -> str | None:
-    """None when the exported bytes load as a closed manifold of positive volume, else why not."""
-    try:
-        mesh = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
-    except Exception as exc:  # any reader error means the file is not usable
-        return f"export unreadable: {type(exc).__name__}: {exc}"
-    mesh.merge_vertices()  # STL stores triangle soup; weld coincident corners back
-    if len(mesh.faces) == 0:
-        return "export has no triangles"
-    back = Manifold(Mesh(np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.uint32)))
-    if back.status().name != "NoError" or back.is_empty() or back.volume() <= 0:
-        return f"export not manifold ({back.status().name})"
-    return None

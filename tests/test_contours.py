@@ -10,7 +10,7 @@ from recad_core.curves import Line, Loop, Profile
 from recad_core.raster import rasterize
 from recad_core.sketch import unit_polygons
 
-from conftest import circle_loop, polygon_loop, rect_loop, shoelace
+from helpers import circle_loop, polygon_loop, rect_loop, shoelace
 
 # Known shapes in the unit square, with their true (analytic) areas.
 SHAPES = {

@@ -10,7 +10,7 @@ from recad_core.curves import (CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile
                                profiles_bounds)
 from recad_core.errors import ValidationError
 
-from conftest import polygon_loop, rect_loop, shoelace
+from helpers import polygon_loop, rect_loop, shoelace
 
 
 def on_circle(c, r, angle):

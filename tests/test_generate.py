@@ -28,7 +28,7 @@ from recad_core.retrieval import SketchRetrieval
 from recad_core.solid import build_solid
 from recad_core.synth.generate import synth_model
 
-from conftest import full_sketch
+from helpers import full_sketch
 
 HISTOGRAM = [[3, [["z", "union"]]], [2, [["z", "union"], ["x", "subtract"]]]]
 #: Fast settings for every run: two sampling steps, several batches.

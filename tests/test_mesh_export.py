@@ -12,7 +12,7 @@ from recad_core.model import Normalization
 from recad_core.sketch import Sketch
 from recad_core.solid import build_solid
 
-from conftest import box, circle_loop, full_sketch, model_of, rect_loop
+from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 
 
 @pytest.fixture(scope="module")

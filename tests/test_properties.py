@@ -21,7 +21,7 @@ from recad_core.model import CADModel, Extrusion, Normalization
 from recad_core.sketch import Sketch
 from recad_core.solid import LoopSource, build_solid
 
-from conftest import rect_loop
+from helpers import rect_loop
 
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 

@@ -12,7 +12,7 @@ from recad_core.errors import RecadFileError
 from recad_core.model import Normalization
 from recad_core.sketch import Sketch
 
-from conftest import box, model_of, rect_loop
+from helpers import box, model_of, rect_loop
 
 
 def rich_model(model_id="part-7"):

@@ -11,7 +11,7 @@ from recad_core.errors import ValidationError
 from recad_core.model import CADModel, Normalization
 from recad_core.sketch import FRAME_TOLERANCE, MODEL_RESOLUTION, Sketch
 
-from conftest import box, full_sketch, model_of, rect_loop
+from helpers import box, full_sketch, model_of, rect_loop
 
 N = MODEL_RESOLUTION
 

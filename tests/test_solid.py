@@ -11,7 +11,7 @@ from recad_core.curves import CHORD_TOLERANCE, Profile
 from recad_core.sketch import Sketch
 from recad_core.solid import MIN_VOLUME, LoopSource, build_solid, extrusion_solid, unit_cross_section
 
-from conftest import box, circle_loop, full_raster, full_sketch, model_of, rect_loop, square_profile
+from helpers import box, circle_loop, full_raster, full_sketch, model_of, rect_loop, square_profile
 
 # an off-centre box with different sizes on every axis, so a swapped axis shows
 LO, HI = (-0.5, -0.3, -0.2), (0.7, 0.4, 0.9)

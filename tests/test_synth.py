@@ -32,7 +32,7 @@ from recad_core.synth import families as fam
 from recad_core.synth.generate import _split_names, synth_model, synthesize
 from recad_core.synth.patterns import PATTERNS
 
-from conftest import box, full_sketch, shoelace
+from helpers import box, full_sketch, shoelace
 
 SUFFIX = recad_json.SUFFIX
 SAMPLES = Path(__file__).resolve().parents[2] / "shared" / "data" / "deepcad_samples"

@@ -18,7 +18,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from conftest import box, full_sketch, model_of, rect_loop
+from helpers import box, full_sketch, model_of, rect_loop
 from recad_core.curves import Profile
 from recad_core.encoding import GUIDES
 from recad_core.models.sketch_vae import encode_mean

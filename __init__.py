@@ -1,10 +1,10 @@
 """RECAD extension entry: the one place that registers classes and the `recad` command.
 
 Registration has two phases so that it stays light and never fails for a missing package:
-the properties, preferences, panel and box operator always register; the generation
-operators register only when torch, OpenCV, manifold3d and diffusers can be found (found,
-not imported: torch and the model load on first use). Without them the panel and the
-preferences say what is missing.
+the properties, preferences, panel and box operator (and its Add menu entry) always
+register; the generation operators (and File > Export) register only when torch, OpenCV,
+manifold3d and diffusers can be found (found, not imported: torch and the model load on
+first use). Without them the panel and the preferences say what is missing.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import bpy
 
 from . import operators
-from .recad_blender import command, deps, model_loader, panel, preferences, properties
+from .recad_blender import command, deps, menus, model_loader, panel, preferences, properties
 
 _registered: list = []
 _cli_handle = None
@@ -28,11 +28,13 @@ def register() -> None:
     global _cli_handle
     properties.register()
     _register_classes((preferences.RecadPreferences, *panel.CLASSES, *operators.BASE_CLASSES))
+    menus.register_add()
     missing = deps.missing()
     if missing:
         print(f"RECAD: {deps.message(missing)}")
     else:
         _register_classes(operators.generation_classes())
+        menus.register_export()
     _cli_handle = bpy.utils.register_cli_command("recad", command.main)
 
 
@@ -41,6 +43,7 @@ def unregister() -> None:
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
+    menus.unregister()
     while _registered:
         bpy.utils.unregister_class(_registered.pop())
     properties.unregister()

@@ -14,9 +14,10 @@ def generation_classes() -> tuple:
     from .autocomplete import RECAD_OT_autocomplete
     from .edit_sketch import RECAD_OT_edit_sketch
     from .export import RECAD_OT_export
+    from .finish_sketch_edit import RECAD_OT_finish_sketch_edit
     from .generate import RECAD_OT_generate
     from .generate_from_boxes import RECAD_OT_generate_from_boxes
     from .interpolate import RECAD_OT_interpolate
 
     return (RECAD_OT_generate, RECAD_OT_generate_from_boxes, RECAD_OT_autocomplete, RECAD_OT_edit_sketch,
-            RECAD_OT_apply_sketch_edit, RECAD_OT_interpolate, RECAD_OT_export)
+            RECAD_OT_apply_sketch_edit, RECAD_OT_finish_sketch_edit, RECAD_OT_interpolate, RECAD_OT_export)

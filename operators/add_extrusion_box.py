@@ -15,12 +15,15 @@ class RECAD_OT_add_extrusion_box(RecadOperator, bpy.types.Operator):
     bl_label = "Add Extrusion Box"
     bl_options = {"REGISTER", "UNDO"}
 
-    location: FloatVectorProperty(name="Location", subtype="TRANSLATION", size=3,
+    # SKIP_SAVE: the next box goes to the 3D cursor again, not where the redo panel put the last
+    location: FloatVectorProperty(name="Location", subtype="TRANSLATION", size=3, options={"SKIP_SAVE"},
                                   description="Centre of the box (default: the 3D cursor)")
     size: FloatVectorProperty(name="Size", subtype="XYZ_LENGTH", size=3, default=(1.0, 1.0, 1.0), min=0.0,
                               description="Full edge lengths of the box")
-    direction: EnumProperty(name="Direction", items=DIRECTIONS, default="Z")
-    op: EnumProperty(name="Operation", items=OPS, default="UNION")
+    direction: EnumProperty(name="Direction", items=DIRECTIONS, default="Z",
+                            description="The axis the sketch is extruded along")
+    op: EnumProperty(name="Operation", items=OPS, default="UNION",
+                     description="Add the extrusion's material, or cut it away")
 
     @classmethod
     def poll(cls, context):

@@ -8,17 +8,18 @@ from .base import RecadOperator, extrusion_target
 
 
 class RECAD_OT_apply_sketch_edit(RecadOperator, bpy.types.Operator):
-    """Contour-extract the painted sketch and rebuild the extrusion and the result's Booleans"""
+    """Rebuild the extrusion and the result's Booleans from the painted sketch (the canvas stays for more strokes)"""
 
     bl_idname = "recad.apply_sketch_edit"
     bl_label = "Apply Sketch Edit"
     bl_options = {"REGISTER", "UNDO"}
 
-    extrusion: StringProperty(name="Extrusion", description="The extrusion object (default: the active one)")
+    extrusion: StringProperty(name="Extrusion", description="The extrusion object (default: the active one, or "
+                              "the extrusion of the active canvas)", options={"SKIP_SAVE"})
 
     @classmethod
     def poll(cls, context):
-        return context.mode == "OBJECT"
+        return context.mode in {"OBJECT", "PAINT_TEXTURE"}
 
     def run(self, context, progress) -> str:
         target = extrusion_target(context, self.extrusion)

@@ -5,6 +5,7 @@ from bpy.props import IntProperty
 
 from ..recad_blender.generation import autocomplete
 from ..recad_blender.preferences import settings
+from ..recad_core import defaults
 from .base import RecadOperator, active_result
 
 
@@ -15,7 +16,8 @@ class RECAD_OT_autocomplete(RecadOperator, bpy.types.Operator):
     bl_label = "Autocomplete"
     bl_options = {"REGISTER", "UNDO"}
 
-    seed: IntProperty(name="Seed", default=0, min=0)
+    seed: IntProperty(name="Seed", default=defaults.SEED, min=0,
+                      description="Noise seed: the same seed gives the same models")
 
     @classmethod
     def poll(cls, context):

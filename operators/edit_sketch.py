@@ -1,33 +1,35 @@
-"""recad.edit_sketch: get an extrusion's sketch image ready for painting."""
+"""recad.edit_sketch: a canvas on the extrusion's sketch face, ready for Texture Paint."""
 
 import bpy
 from bpy.props import StringProperty
 
-from ..recad_blender.generation import prepare_sketch_edit
+from ..recad_blender.canvas import add_canvas, start_painting
+from ..recad_blender.generation import prepare_sketch_edit, sketch_target
 from ..recad_blender.preferences import settings
+from ..recad_blender.properties import canvas_of
 from .base import RecadOperator, extrusion_target
 
 
 class RECAD_OT_edit_sketch(RecadOperator, bpy.types.Operator):
-    """Prepare the extrusion's sketch image for painting (white adds material, black removes it)"""
+    """Paint the extrusion's sketch in the 3D viewport: a canvas on its sketch face in Texture Paint mode (white adds material, black removes it; X swaps the colours)"""
 
     bl_idname = "recad.edit_sketch"
     bl_label = "Edit Sketch"
     bl_options = {"REGISTER", "UNDO"}
 
-    extrusion: StringProperty(name="Extrusion", description="The extrusion object (default: the active one)")
+    extrusion: StringProperty(name="Extrusion", description="The extrusion object (default: the active one, or "
+                              "the extrusion of the active canvas)", options={"SKIP_SAVE"})
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        return context.scene is not None and context.mode in {"OBJECT", "PAINT_TEXTURE"}
 
     def run(self, context, progress) -> str:
-        image = prepare_sketch_edit(extrusion_target(context, self.extrusion), settings(context).paint_resolution)
-        paint = context.scene.tool_settings.image_paint
-        paint.mode = "IMAGE"
-        paint.canvas = image
-        for area in (context.screen.areas if context.screen else ()):
-            if area.type == "IMAGE_EDITOR":
-                area.spaces.active.image = image
-        return (f"{image.name} ({image.size[0]} px) is ready: paint it in the Image Editor (Paint mode), "
-                "then Apply Sketch Edit")
+        extrusion = extrusion_target(context, self.extrusion)
+        image = prepare_sketch_edit(extrusion, settings(context).paint_resolution)
+        canvas = canvas_of(extrusion)
+        if canvas is None:
+            canvas = add_canvas(extrusion, *sketch_target(extrusion))
+        start_painting(context, canvas)
+        return (f"paint {image.name} ({image.size[0]} x {image.size[1]} px) on {canvas.name}: white is material, "
+                "black is empty (X swaps); then Apply Sketch Edit")

@@ -1,20 +1,22 @@
-"""recad.export: the selected results as STL / OBJ / GLB files."""
-
+"""recad.export: the selected results as STL / OBJ / GLB files (File > Export > RECAD Result)."""
 
 from pathlib import Path
 
 import bpy
 from bpy.props import EnumProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper
 
 from ..recad_blender.generation import export_result
 from ..recad_blender.objects import scene_results
 from ..recad_core.errors import ValidationError
 from .base import RecadOperator, active_result
 
-FORMATS = [("STL", "STL", "Stereolithography"), ("OBJ", "OBJ", "Wavefront OBJ"), ("GLB", "GLB", "Binary glTF")]
+FORMATS = [("STL", "STL", "Stereolithography (.stl)"), ("OBJ", "OBJ", "Wavefront OBJ (.obj)"),
+           ("GLB", "GLB", "Binary glTF (.glb)")]
 
 
-def _targets(context) -> list:
+def targets(context) -> list:
+    """The results to export: the active one first, then the other selected ones."""
     chosen = scene_results(context.selected_objects)
     active = active_result(context)
     if active is not None and active not in chosen:
@@ -22,40 +24,60 @@ def _targets(context) -> list:
     return chosen
 
 
-class RECAD_OT_export(RecadOperator, bpy.types.Operator):
-    """Export the selected RECAD results as watertight meshes"""
+def extension(fmt: str) -> str:
+    return "." + fmt.lower()
+
+
+def default_filename(context, fmt: str) -> str:
+    """The file browser's starting name: the first result's name with the format's extension."""
+    chosen = targets(context)
+    return bpy.path.ensure_ext(bpy.path.clean_name(chosen[0].name) if chosen else "recad", extension(fmt))
+
+
+def _format_changed(self, context) -> None:
+    """The file browser filters by the chosen format, and the name follows it."""
+    self.filter_glob = "*" + extension(self.format)
+    if Path(self.filepath).name:
+        self.filepath = bpy.path.ensure_ext(str(Path(self.filepath).with_suffix("")), extension(self.format))
+
+
+class RECAD_OT_export(RecadOperator, ExportHelper, bpy.types.Operator):
+    """Export the selected RECAD results as closed meshes, rebuilt from their models, placed where they are"""
 
     bl_idname = "recad.export"
-    bl_label = "Export Result"
+    bl_label = "Export RECAD Result"
     bl_options = {"REGISTER"}
 
-    filepath: StringProperty(name="File", subtype="FILE_PATH", description="Where to write (several results: "
-                             "one file each, numbered)")
-    format: EnumProperty(name="Format", items=FORMATS, default="STL")
+    format: EnumProperty(name="Format", items=FORMATS, default="STL", update=_format_changed,
+                         description="Mesh file format")
+    filter_glob: StringProperty(default="*.stl", options={"HIDDEN"})
+
+    @property
+    def filename_ext(self) -> str:  # ExportHelper's extension check follows the chosen format
+        return extension(self.format)
 
     @classmethod
     def poll(cls, context):
-        if not _targets(context):
+        if not targets(context):
             cls.poll_message_set("Select a RECAD result")
             return False
         return True
 
     def invoke(self, context, event):
         if not self.filepath:
-            name = bpy.path.clean_name(_targets(context)[0].name)
-            self.filepath = bpy.path.ensure_ext(name, "." + self.format.lower())
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
+            self.filepath = default_filename(context, self.format)
+        self.filter_glob = "*" + extension(self.format)
+        return ExportHelper.invoke(self, context, event)
 
     def run(self, context, progress) -> str:
         if not self.filepath:
             raise ValidationError("no file chosen for the export")
-        targets = _targets(context)
+        chosen = targets(context)
         base = Path(bpy.path.abspath(self.filepath))
-        suffix = "." + self.format.lower()
-        paths = [base.with_suffix(suffix)] if len(targets) == 1 else \
-            [base.with_name(f"{base.stem}_{i}{suffix}") for i in range(len(targets))]
-        for k, (result, path) in enumerate(zip(targets, paths)):
+        suffix = extension(self.format)
+        paths = [base.with_suffix(suffix)] if len(chosen) == 1 else \
+            [base.with_name(f"{base.stem}_{i}{suffix}") for i in range(len(chosen))]
+        for k, (result, path) in enumerate(zip(chosen, paths)):
             export_result(result, path, self.format.lower())
-            progress((k + 1) / len(targets))
+            progress((k + 1) / len(chosen))
         return f"exported {len(paths)} result(s) to {paths[0].parent}"

@@ -5,6 +5,7 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
 
 from ..recad_blender.generation import generate_random
 from ..recad_blender.preferences import settings
+from ..recad_core import defaults
 from .base import RecadOperator
 
 
@@ -15,8 +16,9 @@ class RECAD_OT_generate(RecadOperator, bpy.types.Operator):
     bl_label = "Generate Models"
     bl_options = {"REGISTER", "UNDO"}
 
-    count: IntProperty(name="Count", default=4, min=1, max=256)
-    seed: IntProperty(name="Seed", default=0, min=0)
+    count: IntProperty(name="Count", default=4, min=1, max=256, description="How many models to make")
+    seed: IntProperty(name="Seed", default=defaults.SEED, min=0,
+                      description="Noise seed: the same seed gives the same models")
     extrusions: IntProperty(name="Extrusions", default=0, min=0, max=16,
                             description="Number of extrusions per model (0: as in the training parts)")
     guidance: StringProperty(name="Kinds", default="",

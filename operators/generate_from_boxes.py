@@ -6,6 +6,7 @@ from bpy.props import BoolProperty, IntProperty
 from ..recad_blender.box_empties import scene_boxes
 from ..recad_blender.generation import generate_from_boxes
 from ..recad_blender.preferences import settings
+from ..recad_core import defaults
 from .base import RecadOperator, any_box
 
 
@@ -18,7 +19,8 @@ class RECAD_OT_generate_from_boxes(RecadOperator, bpy.types.Operator):
 
     count: IntProperty(name="Variants", default=1, min=1, max=64,
                        description="The first fills the boxes; more stand beside them")
-    seed: IntProperty(name="Seed", default=0, min=0)
+    seed: IntProperty(name="Seed", default=defaults.SEED, min=0,
+                      description="Noise seed: the same seed gives the same models")
     only_selected: BoolProperty(name="Only selected", default=False,
                                 description="Use only the selected boxes (default: every box in the scene)")
     replace: BoolProperty(name="Replace earlier", default=True,

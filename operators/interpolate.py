@@ -15,16 +15,19 @@ def _pair(context):
 
 
 class RECAD_OT_interpolate(RecadOperator, bpy.types.Operator):
-    """Results between the active result's sketch and another selected result's sketch"""
+    """Results between the active result's sketch and another selected result's sketch, beside the active one"""
 
     bl_idname = "recad.interpolate"
     bl_label = "Interpolate Sketches"
     bl_options = {"REGISTER", "UNDO"}
 
-    extrusion_a: IntProperty(name="Extrusion of active", default=0, min=0)
-    extrusion_b: IntProperty(name="Extrusion of other", default=0, min=0)
-    steps: IntProperty(name="Steps", default=5, min=2, max=32)
-    replace: BoolProperty(name="Replace earlier", default=True)
+    extrusion_a: IntProperty(name="Extrusion of active", default=0, min=0,
+                             description="Which extrusion of the active result morphs (its Boolean order)")
+    extrusion_b: IntProperty(name="Extrusion of other", default=0, min=0,
+                             description="The extrusion of the other result whose sketch it morphs into")
+    steps: IntProperty(name="Steps", default=5, min=2, max=32, description="Frames from start to end, both included")
+    replace: BoolProperty(name="Replace earlier", default=True,
+                          description="Remove the frames this operator made before")
 
     @classmethod
     def poll(cls, context):

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..recad_core.errors import RecadError, ValidationError
 from . import deps
+from .preferences import SKETCH_MODES
 from .preferences import settings as read_settings
 
 FORMATS = ("stl", "obj", "glb", "blend")
@@ -38,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--boxes", type=Path, help="add box empties from a JSON list of {min, max, direction, op} "
                      "(world units) to the scene first; implies --from-boxes")
     gen.add_argument("--steps", type=int, help="sampling steps (default: the preferences' value)")
-    gen.add_argument("--mode", choices=("retrieval", "contour"), help="sketch mode (default: preferences)")
+    gen.add_argument("--mode", choices=[m.lower() for m, *_ in SKETCH_MODES], help="sketch mode (default: preferences)")
     gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
     gen.add_argument("--extrusions", type=int, default=0, help="number of extrusions (0: as trained)")
     gen.add_argument("--threads", type=int, help="CPU threads for the model (0: all cores; default: preferences)")

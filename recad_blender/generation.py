@@ -1,7 +1,8 @@
 """RECAD's actions on a scene, shared by the operators and the batch command: generate
 (from noise or from box empties), complete, apply a sketch edit, interpolate, export.
 Each raises ValidationError / RecadFileError with a message for the user and changes the
-scene only once it has something valid to put there."""
+scene only once it has something valid to put there: every part that reaches the scene or a
+file passed `validity.check_part`, the one definition of a valid part."""
 
 from __future__ import annotations
 
@@ -13,19 +14,18 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from mathutils import Matrix
 
-from ..recad_core import raster as rasters
 from ..recad_core.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
-from ..recad_core.mesh_export import encode_mesh, read_back_problem, to_trimesh
 from ..recad_core.model import CADModel, Extrusion, Normalization
 from ..recad_core.normalize import normalized_boxes
+from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
 from ..recad_core.recad_json import write_atomic
-from ..recad_core.sketch import Sketch
-from ..recad_core.solid import build_solid
+from ..recad_core.validity import check_part
 from . import model_loader
 from .box_empties import world_bounds
-from .images import image_raster, sketch_raster, write_raster
+from .images import face_size, image_raster, painted_sketch, resize, sketch_raster, write_raster
 from .objects import add_result, remove_results, result_model, update_result
 from .preferences import Settings
 
@@ -56,16 +56,23 @@ class Outcome:
         return text
 
 
-def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None, **options):
-    """Up to `want` buildable (model, manifold) pairs, in the seed's index order."""
+def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK) -> Sampling:
+    """The preferences' sampling options (as the pipeline takes them)."""
+    return Sampling(steps=settings.steps, mode=Mode(settings.mode), guidance=guidance, batch_size=batch_size,
+                    device=settings.device)
+
+
+def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None,
+                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None):
+    """Up to `want` valid (model, manifold) pairs, in the seed's index order."""
     pipe = model_loader.pipeline(settings)
     found, dropped = [], Counter()
     chunk = min(CHUNK, 2 * want)
     limit = TRIES_PER_MODEL * want + chunk
+    sampling = sampling_of(settings, guidance=guidance, batch_size=chunk)
     start = 0
     while len(found) < want and start < limit:
-        batch = pipe.generate(chunk, seed=seed, steps=settings.steps, mode=settings.mode, start=start,
-                              batch_size=chunk, **options)
+        batch = pipe.generate(chunk, seed=seed, sampling=sampling, conditioning=conditioning, start=start)
         start += chunk
         for generated in batch:
             if len(found) == want:
@@ -73,11 +80,11 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
             if generated.model is None:
                 dropped[generated.reason] += 1
                 continue
-            solid = build_solid(generated.model)
-            if solid.valid:
-                found.append((generated.model, solid.manifold))
+            checked = check_part(generated.model)
+            if checked.valid:
+                found.append((generated.model, checked.solid.manifold))
             else:
-                dropped[solid.reason] += 1
+                dropped[checked.reason] += 1
         if progress:
             progress(min(1.0, len(found) / want))
     if not found:
@@ -114,12 +121,9 @@ def generate_random(context, settings: Settings, count: int, seed: int, guidance
     """`count` models from noise in a grid at `location`, each `size` across."""
     if count < 1 or size <= 0:
         raise ValidationError("count must be at least 1 and size positive")
-    from ..recad_core.pipeline import parse_guidance  # the pipeline module imports torch
-
-    options = {"guidance": parse_guidance(guidance)} if guidance.strip() else {}
-    if extrusions and not options:
-        options["extrusions"] = extrusions
-    found, dropped = _candidates(settings, count, seed, progress, **options)
+    kinds = parse_guidance(guidance) if guidance.strip() else None
+    conditioning = Conditioning(extrusions=extrusions) if extrusions and kinds is None else Conditioning()
+    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds)
     replaced = remove_results(context.scene, "random") if replace else 0
     columns = math.ceil(math.sqrt(len(found)))
     step = size * SPACING
@@ -140,7 +144,7 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")
-    found, dropped = _candidates(settings, count, seed, progress, boxes=boxes, normalization=norm)
+    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm))
     replaced = remove_results(context.scene, "boxes") if replace else 0
     out = Outcome(dropped=dropped, replaced=replaced)
     for k, (model, manifold) in enumerate(found):
@@ -153,7 +157,7 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
 def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None) -> Outcome:
     """Keep the result's extrusions and add more (RePaint-style completion), in place."""
     model = result_model(result)
-    found, _ = _candidates(settings, 1, seed, progress, complete=model)
+    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model))
     completed, manifold = found[0]
     update_result(result, completed, manifold)
     return Outcome(results=[result])
@@ -171,40 +175,48 @@ def _extrusion_target(extrusion_obj) -> tuple[object, CADModel, int]:
     return result, model, index
 
 
-def prepare_sketch_edit(extrusion_obj, resolution: int):
-    """Bring the extrusion's sketch image to `resolution` for painting (unpainted images are
-    drawn afresh from the sketch's loops; painted ones are enlarged) and pack it."""
+def sketch_target(extrusion_obj) -> tuple[CADModel, int]:
+    """The model of the extrusion's result and the extrusion's index in it (a ValidationError
+    for an object that is not an extrusion of a result)."""
     _, model, index = _extrusion_target(extrusion_obj)
-    sketch = model.extrusions[index].sketch
+    return model, index
+
+
+def prepare_sketch_edit(extrusion_obj, resolution: int):
+    """Bring the extrusion's sketch image to the face's proportions with the longer side at
+    `resolution` for painting (unpainted images are drawn afresh from the sketch's loops;
+    painted ones are resampled) and pack it."""
+    _, model, index = _extrusion_target(extrusion_obj)
+    extrusion = model.extrusions[index]
     image = extrusion_obj.recad.sketch
     if image is None:
         raise ValidationError(f"'{extrusion_obj.name}' has no sketch image")
-    current = image_raster(image)
-    if current.shape[0] != resolution:
-        untouched = np.array_equal(current, sketch_raster(sketch, current.shape[0]))
-        write_raster(image, sketch_raster(sketch, resolution) if untouched else rasters.resample(current, resolution))
+    size = face_size(extrusion.box, resolution)
+    if tuple(image.size) != size:
+        current = image_raster(image)
+        untouched = np.array_equal(current, sketch_raster(extrusion.sketch, tuple(image.size)))
+        write_raster(image, sketch_raster(extrusion.sketch, size) if untouched else resize(current, size))
     return image
 
 
 def apply_sketch_edit(extrusion_obj) -> CADModel:
-    """Contour-extract the painted image and rebuild the extrusion and its result's Booleans.
-    Nothing changes when the painted sketch is empty or the model would not be valid."""
+    """Contour-extract the painted image (of any proportions) and rebuild the extrusion and
+    its result's Booleans. Nothing changes when the painted sketch is empty or the model
+    would not be valid."""
     result, model, index = _extrusion_target(extrusion_obj)
-    raster = image_raster(extrusion_obj.recad.sketch)
-    if not raster.any():
-        raise ValidationError("the painted sketch is empty (all black): paint material in white")
-    if raster.shape[0] < 32:
-        raise ValidationError(f"the sketch image is {raster.shape[0]} px across; paint at 32 px or more")
+    if extrusion_obj.recad.sketch is None:
+        raise ValidationError(f"'{extrusion_obj.name}' has no sketch image")
+    sketch, raster = painted_sketch(extrusion_obj.recad.sketch)
     exts = list(model.extrusions)
-    exts[index] = Extrusion(exts[index].box, Sketch.from_raster(raster))
+    exts[index] = Extrusion(exts[index].box, sketch)
     edited_before = set(model.provenance.get("edited", []))
     edited = dataclasses.replace(model, extrusions=tuple(exts),
                                  provenance={**model.provenance, "edited": sorted(edited_before | {index})})
-    solid = build_solid(edited)
-    if not solid.valid:
-        raise ValidationError(f"the edited sketch gives no valid solid ({solid.reason}, {solid.detail}); "
+    checked = check_part(edited)
+    if not checked.valid:
+        raise ValidationError(f"the edited sketch gives no valid part ({checked.reason}, {checked.detail}); "
                               "the model is unchanged")
-    update_result(result, edited, solid.manifold)
+    update_result(result, edited, checked.solid.manifold)
     # the edit stays visible as painted: write back what was read, packed into the .blend
     write_raster(extrusion_obj.recad.sketch, raster)
     return edited
@@ -212,7 +224,8 @@ def apply_sketch_edit(extrusion_obj) -> CADModel:
 
 def interpolate(context, settings: Settings, a, b, extrusion_a: int = 0, extrusion_b: int = 0, steps: int = 5,
                 replace: bool = True) -> Outcome:
-    """Results beside A along +x: A with sketch I morphing into B's sketch J (latent line)."""
+    """Results beside A along its own +x (placed from A's world matrix, so they follow A
+    wherever it was moved): A with sketch I morphing into B's sketch J (latent line)."""
     ma, mb = result_model(a), result_model(b)
     if not 0 <= extrusion_a < len(ma) or not 0 <= extrusion_b < len(mb):
         raise ValidationError(f"extrusion {extrusion_a} of '{a.name}' ({len(ma)} extrusions) or "
@@ -220,7 +233,8 @@ def interpolate(context, settings: Settings, a, b, extrusion_a: int = 0, extrusi
     if steps < 2:
         raise ValidationError("interpolation needs at least 2 steps")
     sketches = model_loader.pipeline(settings).interpolate(ma.extrusions[extrusion_a].sketch,
-                                                           mb.extrusions[extrusion_b].sketch, steps, settings.mode)
+                                                           mb.extrusions[extrusion_b].sketch, steps,
+                                                           mode=Mode(settings.mode))
     built, dropped = [], Counter()
     for k, sketch in enumerate(sketches):
         if sketch is None:
@@ -230,19 +244,19 @@ def interpolate(context, settings: Settings, a, b, extrusion_a: int = 0, extrusi
         exts[extrusion_a] = Extrusion(exts[extrusion_a].box, sketch)
         model = dataclasses.replace(ma, extrusions=tuple(exts), provenance={"source": "recad.interpolate",
                                                                             "t": k / (steps - 1)})
-        solid = build_solid(model)
-        if solid.valid:
-            built.append((k, model, solid.manifold))
+        checked = check_part(model)
+        if checked.valid:
+            built.append((k, model, checked.solid.manifold))
         else:
-            dropped[solid.reason] += 1
+            dropped[checked.reason] += 1
     if not built:
         raise ValidationError(f"no interpolated sketch gives a valid solid ({dict(dropped)})")
     out = Outcome(dropped=dropped, replaced=remove_results(context.scene, "interpolate") if replace else 0)
-    norm = ma.normalization
+    placed = a.matrix_world.copy()
     for k, model, manifold in built:
-        where = np.add(norm.offset, [2.0 * norm.scale * SPACING * (k + 1), 0.0, 0.0])
-        out.results.append(add_result(context.scene, _placed(model, norm.scale, where), manifold, "interpolate",
-                                      f"RECAD Interpolation {k}"))
+        frame = add_result(context.scene, model, manifold, "interpolate", f"RECAD Interpolation {k}")
+        frame.matrix_world = placed @ Matrix.Translation((2.0 * ma.normalization.scale * SPACING * (k + 1), 0.0, 0.0))
+        out.results.append(frame)
     return out
 
 
@@ -253,16 +267,10 @@ def export_result(result, path: str | Path, fmt: str | None = None) -> Path:
     fmt = (fmt or path.suffix.lstrip(".")).lower()
     if fmt not in EXPORT_FORMATS:
         raise ValidationError(f"unknown export format {fmt!r}; choose {', '.join(EXPORT_FORMATS)}")
-    model = result_model(result)
-    solid = build_solid(model)
-    if not solid.valid:
-        raise ValidationError(f"'{result.name}' does not build ({solid.reason}, {solid.detail})")
-    mesh = to_trimesh(solid.manifold, model.normalization)
-    mesh.apply_transform(np.array(result.matrix_world, dtype=float))
-    data = encode_mesh(mesh, fmt)
-    problem = read_back_problem(data, fmt)
-    if problem:
-        raise ValidationError(f"'{result.name}': {problem}")
-    write_atomic(path, data)
+    checked = check_part(result_model(result), fmt=fmt, denormalize=True,
+                         transform=np.array(result.matrix_world, dtype=float))
+    if not checked.valid:
+        raise ValidationError(f"'{result.name}' is not a valid part ({checked.reason}, {checked.detail})")
+    write_atomic(path, checked.data)
     return path
 

@@ -22,7 +22,7 @@ def pipeline(settings: Settings):
         if settings.device == "cuda" and not torch.cuda.is_available():
             raise RecadFileError("device CUDA was chosen in the RECAD preferences, but torch sees no CUDA GPU")
         _loaded.clear()  # one model in memory at a time
-        _loaded[key] = RecadPipeline.from_pretrained(settings.weights or None, settings.device)
+        _loaded[key] = RecadPipeline.from_pretrained(settings.weights or None, device=settings.device)
     return _loaded[key]
 
 

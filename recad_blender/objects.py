@@ -15,8 +15,9 @@ from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel
 from ..recad_core.recad_json import dumps, model_from_dict
 from ..recad_core.solid import extrusion_solid, unit_cross_section
-from .images import IMAGE_RESOLUTION, TAG, new_sketch_image, sketch_raster, write_raster
-from .properties import extrusions_of
+from .canvas import fit_canvas, remove_canvas
+from .images import IMAGE_RESOLUTION, TAG, face_size, new_sketch_image, sketch_raster, write_raster
+from .properties import canvas_of, extrusions_of
 
 COLLECTION = "RECAD Results"
 
@@ -67,7 +68,7 @@ def _set_extrusion(obj, model: CADModel, index: int) -> None:
     obj.recad.direction = ext.box.direction.value.upper()
     obj.recad.op = ext.box.op.value.upper()
     obj.recad.order = index
-    raster = sketch_raster(ext.sketch, max(IMAGE_RESOLUTION, ext.sketch.finest_raster.shape[0]))
+    raster = sketch_raster(ext.sketch, face_size(ext.box, max(IMAGE_RESOLUTION, ext.sketch.finest_raster.shape[0])))
     if obj.recad.sketch is None:
         obj.recad.sketch = new_sketch_image(f"{obj.name} sketch", raster)
     else:
@@ -102,24 +103,37 @@ def result_model(result) -> CADModel:
         raise ValidationError(f"the model stored on '{result.name}' is unreadable: {exc}") from None
 
 
+def _same(a, b) -> bool:
+    return a.box == b.box and a.sketch.to_dict() == b.sketch.to_dict()
+
+
 def update_result(result, model: CADModel, manifold: Manifold) -> None:
-    """Rebuild the result (and its extrusions) in place from a changed model."""
+    """Rebuild the result in place from a changed model. Only the extrusions that changed
+    are rebuilt, so strokes painted on the others and not yet applied are kept."""
+    before = result_model(result).extrusions
     old = extrusions_of(result)
     coll = result.users_collection[0] if result.users_collection else results_collection(bpy.context.scene)
     fill_mesh(result.data, manifold, model)
     result.recad.model = dumps(model)
     for i in range(len(model)):
-        if i < len(old):
+        if i >= len(old):
+            _add_extrusion(result, model, i, coll)
+        elif i >= len(before) or not _same(before[i], model.extrusions[i]):
             fill_mesh(old[i].data, _extrusion_manifold(model, i), model)
             _set_extrusion(old[i], model, i)
-        else:
-            _add_extrusion(result, model, i, coll)
+            canvas = canvas_of(old[i])
+            if canvas is not None:
+                fit_canvas(canvas, model, i)
     for child in old[len(model):]:
         remove_object(child)
 
 
 def remove_object(obj) -> None:
-    """Delete a RECAD object with the mesh and sketch image RECAD made for it."""
+    """Delete a RECAD object (and an extrusion's canvas) with the mesh and sketch image RECAD
+    made for it."""
+    canvas = canvas_of(obj)
+    if canvas is not None:
+        remove_canvas(canvas)
     mesh = obj.data if obj.type == "MESH" and obj.data.get(TAG) else None
     image = obj.recad.sketch if obj.recad.sketch is not None and obj.recad.sketch.get(TAG) else None
     bpy.data.objects.remove(obj)

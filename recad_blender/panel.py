@@ -6,7 +6,7 @@ import bpy
 
 from . import deps
 from .box_empties import is_box, world_bounds
-from .properties import extrusions_of
+from .properties import canvas_of, extrusions_of
 
 
 class VIEW3D_PT_recad(bpy.types.Panel):
@@ -32,9 +32,11 @@ class VIEW3D_PT_recad(bpy.types.Panel):
         col = layout.column(align=True)
         col.operator("recad.generate", icon="SHADERFX")
         col.operator("recad.generate_from_boxes", icon="MOD_BUILD")
-        result = obj if obj is not None and obj.recad.role == "RESULT" else None
-        if obj is not None and obj.recad.role == "EXTRUSION":
-            result = obj.parent
+        result = obj
+        while result is not None and result.recad.role in {"CANVAS", "EXTRUSION"}:
+            result = result.parent
+        if result is not None and result.recad.role != "RESULT":
+            result = None
         if result is not None:
             self._draw_result(layout, result)
 
@@ -61,6 +63,9 @@ class VIEW3D_PT_recad(bpy.types.Panel):
             edit.extrusion = child.name
             apply = row.operator("recad.apply_sketch_edit", text="", icon="FILE_REFRESH")
             apply.extrusion = child.name
+            if canvas_of(child) is not None:
+                done = row.operator("recad.finish_sketch_edit", text="", icon="CHECKMARK")
+                done.extrusion = child.name
         row = box.row(align=True)
         row.operator("recad.autocomplete", icon="ADD")
         row.operator("recad.export", icon="EXPORT")

@@ -1,11 +1,14 @@
 """Add-on preferences (device, sampling steps, sketch mode, weights) and the settings every
-RECAD action reads from them."""
+RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
+the same the command line uses."""
 
 
 from dataclasses import dataclass
 
 import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
+
+from ..recad_core import defaults
 
 #: The extension's package (e.g. "bl_ext.user_default.recad"): the preferences' id.
 ADDON = __package__.rpartition(".")[0]
@@ -15,31 +18,39 @@ SKETCH_MODES = [
     ("CONTOUR", "Contour", "Contour extraction of the decoded raster sketch"),
 ]
 DEVICES = [("CPU", "CPU", "Run the model on the CPU"), ("CUDA", "CUDA", "Run the model on an NVIDIA GPU")]
+#: Pixels along the longer side of a sketch image prepared for painting.
+PAINT_RESOLUTION = 256
+#: CPU threads for the model: the few models an action samples gain little from more, and
+#: threads that compete with Blender's own slow down many times.
+THREADS = 1
 
 
 @dataclass(frozen=True)
 class Settings:
-    device: str = "cpu"
-    steps: int = 25
-    mode: str = "retrieval"
+    device: str = defaults.DEVICE
+    steps: int = defaults.STEPS
+    mode: str = defaults.MODE
     weights: str = ""  # empty: the bundled model
-    paint_resolution: int = 256
-    threads: int = 1
+    paint_resolution: int = PAINT_RESOLUTION
+    threads: int = THREADS
 
 
 class RecadPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON
 
-    device: EnumProperty(name="Device", items=DEVICES, default="CPU")
-    steps: IntProperty(name="Sampling steps", default=25, min=2, max=1000,
+    device: EnumProperty(name="Device", items=DEVICES, default=defaults.DEVICE.upper(),
+                         description="Where the model runs")
+    steps: IntProperty(name="Sampling steps", default=defaults.STEPS, min=2, max=1000,
                        description="PNDM steps per stage: fewer is faster, more is closer to the trained model")
-    sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default="RETRIEVAL")
+    sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default=defaults.MODE.upper(),
+                              description="Where a generated sketch's curves come from")
     weights_path: StringProperty(name="Weights", subtype="DIR_PATH", default="",
                                  description="A folder saved by RecadPipeline.save_pretrained; empty for the "
                                              "bundled model")
-    paint_resolution: IntProperty(name="Paint resolution", default=256, min=64, max=2048,
-                                  description="Pixels per side of a sketch prepared for painting")
-    threads: IntProperty(name="CPU threads", default=1, min=0, max=256,
+    paint_resolution: IntProperty(name="Paint resolution", default=PAINT_RESOLUTION, min=64, max=2048,
+                                  description="Pixels along the longer side of a sketch prepared for painting "
+                                              "(the shorter side follows the sketch face's proportions)")
+    threads: IntProperty(name="CPU threads", default=THREADS, min=0, max=256,
                          description="Threads for the model on the CPU (0: all cores). One is the default: "
                                      "the few models an action samples gain little from more, and threads "
                                      "that compete with Blender's own slow down many times")

@@ -1,5 +1,6 @@
-"""`obj.recad`: what a RECAD object is (a box the user laid out, one generated extrusion, or
-a combined result) and the extrusion parameters it carries."""
+"""`obj.recad`: what a RECAD object is (a box the user laid out, one generated extrusion, a
+combined result, or the canvas a sketch is painted on) and the extrusion parameters it
+carries."""
 
 import bpy
 from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
@@ -9,6 +10,7 @@ ROLES = [
     ("BOX", "Box", "An extrusion box laid out by the user (a cube empty)"),
     ("EXTRUSION", "Extrusion", "One generated extrusion (hidden; its sketch is editable)"),
     ("RESULT", "Result", "A generated model: all extrusions combined by their Booleans"),
+    ("CANVAS", "Canvas", "The plane on an extrusion's sketch face that Texture Paint paints the sketch on"),
 ]
 DIRECTIONS = [("X", "X", "Extrude along X"), ("Y", "Y", "Extrude along Y"), ("Z", "Z", "Extrude along Z")]
 OPS = [("UNION", "Union", "Add material"), ("SUBTRACT", "Subtract", "Cut material away")]
@@ -30,6 +32,11 @@ class RecadObjectProperties(bpy.types.PropertyGroup):
 def extrusions_of(result) -> list:
     """A result's extrusion objects in Boolean order."""
     return sorted((c for c in result.children if c.recad.role == "EXTRUSION"), key=lambda c: c.recad.order)
+
+
+def canvas_of(extrusion):
+    """The extrusion's canvas (while its sketch is being painted), or None."""
+    return next((c for c in extrusion.children if c.recad.role == "CANVAS"), None)
 
 
 def register() -> None:

@@ -20,8 +20,9 @@ def _corners(objects) -> np.ndarray:
                      for c in np.array(o.bound_box)])[:, :3]
 
 
-def render(objects, path: str | Path, resolution: int = 512) -> Path:
-    """Render `objects` (framed together) to a PNG at `path`."""
+def render(objects, path: str | Path, resolution: int = 512, *, textured: bool = False) -> Path:
+    """Render `objects` (framed together) to a PNG at `path`; `textured` shows image
+    textures (a sketch canvas) instead of material colours."""
     if not objects:
         raise ValueError("nothing to render")
     scene = bpy.context.scene
@@ -42,7 +43,8 @@ def render(objects, path: str | Path, resolution: int = 512) -> Path:
     render_settings = scene.render
     saved = (scene.camera, render_settings.engine, render_settings.resolution_x, render_settings.resolution_y,
              render_settings.resolution_percentage, render_settings.filepath,
-             render_settings.image_settings.file_format, render_settings.film_transparent)
+             render_settings.image_settings.file_format, render_settings.film_transparent,
+             scene.display.shading.color_type)
     hidden = [o for o in scene.objects if o not in objects and o is not cam and not o.hide_render]
     try:
         for o in hidden:
@@ -53,6 +55,8 @@ def render(objects, path: str | Path, resolution: int = 512) -> Path:
         render_settings.resolution_percentage = 100
         render_settings.image_settings.file_format = "PNG"
         render_settings.film_transparent = False
+        if textured:
+            scene.display.shading.color_type = "TEXTURE"
         render_settings.filepath = str(Path(path).resolve())
         bpy.ops.render.render(write_still=True)
     finally:
@@ -60,7 +64,8 @@ def render(objects, path: str | Path, resolution: int = 512) -> Path:
             o.hide_render = False
         (scene.camera, render_settings.engine, render_settings.resolution_x, render_settings.resolution_y,
          render_settings.resolution_percentage, render_settings.filepath,
-         render_settings.image_settings.file_format, render_settings.film_transparent) = saved
+         render_settings.image_settings.file_format, render_settings.film_transparent,
+         scene.display.shading.color_type) = saved
         bpy.data.objects.remove(cam)
         bpy.data.cameras.remove(cam_data)
     return Path(path)

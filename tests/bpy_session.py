@@ -56,8 +56,10 @@ def installed(extension_zip: Path) -> str:
 
 
 def clear_scene() -> None:
+    if bpy.context.mode != "OBJECT" and bpy.context.active_object is not None:
+        bpy.ops.object.mode_set(mode="OBJECT")  # a canvas left in Texture Paint
     for collection in (bpy.data.objects, bpy.data.meshes, bpy.data.images, bpy.data.cameras,
-                       bpy.data.collections):
+                       bpy.data.materials, bpy.data.collections):
         for item in list(collection):
             collection.remove(item)
     bpy.context.scene.cursor.location = (0.0, 0.0, 0.0)
@@ -119,3 +121,70 @@ def mesh_manifold(obj):
     tris = np.empty(len(obj.data.loop_triangles) * 3, np.int32)
     obj.data.loop_triangles.foreach_get("vertices", tris)
     return Manifold(Mesh(verts.reshape(-1, 3), tris.reshape(-1, 3).astype(np.uint32)))
+
+
+def canvases() -> list:
+    return [o for o in bpy.data.objects if o.recad.role == "CANVAS"]
+
+
+def uv_at(canvas, point) -> tuple[float, float]:
+    """The UV of a world point on the canvas, read from its mesh (corner positions and the
+    UV map), the way a brush stroke finds the pixel under it."""
+    import numpy as np
+
+    local = np.linalg.inv(np.array(canvas.matrix_world)) @ np.append(point, 1.0)
+    mesh = canvas.data
+    uvs = mesh.uv_layers.active.data
+    for poly in mesh.polygons:
+        loops = list(poly.loop_indices)
+        for a, b in zip(loops[1:], loops[2:]):  # the polygon as a triangle fan
+            tri = [loops[0], a, b]
+            corners = np.array([mesh.vertices[mesh.loops[i].vertex_index].co for i in tri])
+            edges = np.stack([corners[1] - corners[0], corners[2] - corners[0]], axis=1)
+            weights, *_ = np.linalg.lstsq(edges, local[:3] - corners[0], rcond=None)
+            bary = np.array([1.0 - weights.sum(), *weights])
+            if (bary >= -1e-9).all():
+                uv = bary @ np.array([uvs[i].uv for i in tri])
+                return float(uv[0]), float(uv[1])
+    raise AssertionError(f"{tuple(point)} is not on {canvas.name}")
+
+
+def paint_disc(image, uv, radius_px: float, value: float) -> None:
+    """A disc of grey `value` (0 black: empty, 1 white: material) centred on the image pixel
+    at `uv`, as a brush stroke leaves it (Blender's pixel rows run bottom-up, like v)."""
+    import numpy as np
+
+    w, h = image.size
+    px = np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(px)
+    px = px.reshape(h, w, 4)
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    px[(xx - uv[0] * w) ** 2 + (yy - uv[1] * h) ** 2 <= radius_px ** 2, :3] = value
+    image.pixels.foreach_set(px.ravel())
+
+
+def fill(image, value: float) -> None:
+    """The whole image in grey `value`, as a fill stroke leaves it."""
+    import numpy as np
+
+    px = np.full(len(image.pixels), value, np.float32)
+    px[3::4] = 1.0
+    image.pixels.foreach_set(px)
+
+
+def inside(mesh, points):
+    """Which points a closed triangle mesh contains, by the generalized winding number (the
+    sum of the solid angles its triangles subtend; trimesh's `contains` needs rtree, which
+    the project does not install)."""
+    import numpy as np
+
+    tris = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]  # (F, 3, 3)
+    out = []
+    for p in np.atleast_2d(points):
+        a, b, c = (tris[:, k] - p for k in range(3))
+        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
+        det = np.einsum("ij,ij->i", a, np.cross(b, c))
+        div = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+               + np.einsum("ij,ij->i", c, a) * lb)
+        out.append(abs(np.arctan2(det, div).sum() * 2.0 / (4.0 * np.pi)) > 0.5)
+    return np.array(out)

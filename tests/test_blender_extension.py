@@ -10,7 +10,7 @@ import zipfile
 from bpy_session import PKG, USER, add_table, blender, bpy, enabled, extension_zip, installed, package  # noqa: F401
 
 OPERATORS = ("add_extrusion_box", "generate", "generate_from_boxes", "autocomplete", "edit_sketch",
-             "apply_sketch_edit", "interpolate", "export")
+             "apply_sketch_edit", "finish_sketch_edit", "interpolate", "export")
 
 
 def test_the_zip_holds_the_extension_and_nothing_else(extension_zip):

@@ -88,7 +88,7 @@ def test_a_painted_hole_rebuilds_a_smaller_part(blender):
     top = next(c for c in result.children if c.recad.order == 0)
     volume = mesh_manifold(result).volume()
     assert bpy.ops.recad.edit_sketch(extrusion=top.name) == {"FINISHED"}
-    assert tuple(top.recad.sketch.size) == (256, 256)
+    assert tuple(top.recad.sketch.size) == (256, 171)  # the 120 x 80 top's proportions
     assert bpy.context.scene.tool_settings.image_paint.canvas == top.recad.sketch
     _paint_disc(top.recad.sketch, 0.2)
     assert bpy.ops.recad.apply_sketch_edit(extrusion=top.name) == {"FINISHED"}
@@ -98,7 +98,7 @@ def test_a_painted_hole_rebuilds_a_smaller_part(blender):
     model = json.loads(result.recad.model)
     assert model["provenance"]["edited"] == [0]
     painted = Sketch.from_dict(model["extrusions"][0]["sketch"])
-    assert painted.finest_raster.shape == (256, 256)
+    assert painted.finest_raster.shape == (256, 256)  # stretched onto the face's unit square
     assert not painted.finest_raster[128 - 35:128 + 35, 128 - 35:128 + 35].any()  # a square inside the disc
 
 
@@ -183,27 +183,36 @@ def test_autocomplete_keeps_the_extrusions_and_adds_more(blender):
     assert mesh_manifold(result).status().name == "NoError"
 
 
-def test_interpolate_puts_frames_beside_the_start(blender):
+def test_interpolate_puts_frames_beside_the_start_where_it_was_moved(blender):
     assert bpy.ops.recad.generate(count=2, seed=5) == {"FINISHED"}
     a, b = results()
+    a.location = (3.0, -40.0, 7.0)
+    bpy.context.view_layer.update()
     a.select_set(True)
     b.select_set(True)
     bpy.context.view_layer.objects.active = a
     assert bpy.ops.recad.interpolate(steps=4) == {"FINISHED"}
     frames = [r for r in results() if r.recad.group == "interpolate"]
     assert 1 <= len(frames) <= 4
-    assert all(world_bounds(f)[0][0] > world_bounds(a)[1][0] for f in frames)
+    lo_a, hi_a = world_bounds(a)
+    for frame in frames:
+        lo, hi = world_bounds(frame)
+        assert lo[0] > hi_a[0]  # beside it along +x
+        assert lo[1] < hi_a[1] and hi[1] > lo_a[1] and lo[2] < hi_a[2] and hi[2] > lo_a[2]  # level with it
 
 
 @pytest.mark.parametrize("fmt", ["STL", "OBJ", "GLB"])
 def test_export_writes_a_watertight_mesh_where_the_result_is(blender, tmp_path, fmt):
     result = table_result()
+    result.location = (-30.0, 200.0, 5.0)  # moved, so placement by matrix_world is really checked
+    result.rotation_euler = (0.0, 0.0, 0.5)
+    bpy.context.view_layer.update()
     result.select_set(True)
     bpy.context.view_layer.objects.active = result
     path = tmp_path / f"table.{fmt.lower()}"
     assert bpy.ops.recad.export(filepath=str(path), format=fmt) == {"FINISHED"}
     mesh = trimesh.load(path, force="mesh")
     mesh.merge_vertices()
-    assert mesh.is_watertight
+    assert mesh.is_watertight and mesh.is_winding_consistent
     lo, hi = world_bounds(result)
     np.testing.assert_allclose(mesh.bounds, [lo, hi], atol=1e-3)

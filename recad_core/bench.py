@@ -1,46 +1,42 @@
-"""Benchmarks: geometry throughput (models per second from CADModel to a checked mesh) and
-the synthetic-data generator's rate.
+"""Every benchmark behind `recad bench`: geometry throughput, the synthetic-data generator,
+generation per stage and per step count, and the evaluation protocol; `bench_all` runs each
+with its defaults. Each result records the hardware it ran on (`hardware.py`).
 
-Two geometry paths are timed because they cost differently and the learned pipeline uses
+Geometry: two paths are timed because they cost differently and the learned pipeline uses
 both: vector profiles (LoopSource.AUTO on models that have them) and contour extraction of
-the rasters (LoopSource.CONTOUR). Each is timed for build_solid alone and for build + STL
-bytes + read-back, the check `recad mesh` runs. Without a dataset the models are the
-synthetic generator's (`recad data synth`), drawn per (seed, index), so no data is needed.
+the rasters (LoopSource.CONTOUR). Each is timed for build_solid alone and for
+`validity.check_part` (build + STL bytes + strict read-back), the check `recad mesh` runs.
+Without a dataset the models are the synthetic generator's (`recad data synth`), drawn per
+(seed, index), so no data is needed. torch loads only for the generation and evaluation
+benchmarks.
 """
 
 from __future__ import annotations
 
 import os
-import platform
 import tempfile
 import time
+from collections import Counter
 from collections.abc import Sequence
+from dataclasses import replace
 
-from .mesh_export import mesh_bytes, read_back_problem
+from . import defaults
+from .hardware import describe, hardware, torch_hardware
 from .model import CADModel
+from .options import Sampling
 from .solid import LoopSource, build_solid
-
-#: Synthetic models timed when no count is given.
-DEFAULT_COUNT = 100
+from .validity import check_part
 
 
-def hardware() -> dict:
-    return {"cpu_count": os.cpu_count(), "platform": platform.platform(),
-            "python": platform.python_version()}
-
+# --- geometry --------------------------------------------------------------------------
 
 def _timed(models: Sequence[CADModel], source: LoopSource, export: bool) -> dict:
     valid = 0
     start = time.perf_counter()
     for model in models:
-        solid = build_solid(model, source)
-        ok = solid.valid
-        if ok and export:
-            ok = read_back_problem(mesh_bytes(solid.manifold, "stl"), "stl") is None
-        valid += ok
+        valid += (check_part(model, source=source) if export else build_solid(model, source)).valid
     seconds = time.perf_counter() - start
-    return {"seconds": seconds, "models_per_s": len(models) / seconds if models else None,
-            "valid": valid}
+    return {"seconds": seconds, "models_per_s": len(models) / seconds if models else None, "valid": valid}
 
 
 def bench_geometry(models: Sequence[CADModel]) -> dict:
@@ -55,22 +51,31 @@ def bench_geometry(models: Sequence[CADModel]) -> dict:
     return {"hardware": hardware(), "paths": paths}
 
 
-def _rate(stage: dict) -> str:
-    return "-" if stage["models_per_s"] is None else f"{stage['models_per_s']:.1f}"
+def synthetic_models(count: int = defaults.BENCH_GEOMETRY_COUNT, seed: int = defaults.SEED) -> list[CADModel]:
+    """The procedural benchmark set: models (seed, 0..count-1) of `recad data synth`."""
+    from .synth.generate import synth_model
+
+    return [synth_model(seed, i) for i in range(count)]
+
+
+def _rate(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
 
 
 def format_bench(result: dict) -> str:
-    """The bench result as a small table, hardware last."""
+    """The geometry result as a small table, hardware last."""
     lines = [f"{'path':<9}{'models':>7}{'valid':>7}{'build/s':>10}{'build+export+read-back/s':>27}"]
     for name, p in result["paths"].items():
         lines.append(f"{name:<9}{p['models']:>7}{p['build_export_readback']['valid']:>7}"
-                     f"{_rate(p['build']):>10}{_rate(p['build_export_readback']):>27}")
-    hw = result["hardware"]
-    lines.append(f"hardware: {hw['cpu_count']} CPUs, {hw['platform']}, Python {hw['python']}")
+                     f"{_rate(p['build']['models_per_s']):>10}{_rate(p['build_export_readback']['models_per_s']):>27}")
+    lines.append(describe(result["hardware"]))
     return "\n".join(lines) + "\n"
 
 
-def bench_synth(count: int, seed: int, workers: int) -> dict:
+# --- recad data synth ------------------------------------------------------------------
+
+def bench_synth(count: int = defaults.BENCH_SYNTH_COUNT, seed: int = defaults.SEED,
+                workers: int = os.cpu_count() or 1) -> dict:
     """Models per second of `recad data synth` (written to a temporary folder)."""
     from .synth.generate import synthesize
 
@@ -81,3 +86,128 @@ def bench_synth(count: int, seed: int, workers: int) -> dict:
     return {"hardware": hardware(), "count": count, "seed": seed, "workers": workers,
             "seconds": seconds, "models_per_s": count / seconds, "drawn": report["drawn"],
             "duplicates_dropped": report["duplicates_dropped"]}
+
+
+def format_bench_synth(result: dict) -> str:
+    hw = result["hardware"]
+    return (f"recad data synth: {result['count']} models in {result['seconds']:.1f} s = "
+            f"{result['models_per_s']:.1f} models/s with {result['workers']} worker(s) "
+            f"({hw['cpu_count']} CPUs, {hw['platform']})\n")
+
+
+# --- recad generate --------------------------------------------------------------------
+
+_STAGE_NAMES = {"boxes": "box sampling", "sketches": "sketch sampling", "decode": "retrieval/decoding",
+                "geometry": "geometry"}
+
+
+def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict:
+    from .pipeline import STAGES
+
+    before = Counter(pipeline.timings)
+    clock = time.perf_counter()
+    results = pipeline.generate(count, seed=seed, sampling=sampling)
+    geometry, valid = 0.0, 0
+    for generated in results:
+        if generated.model is None:
+            continue
+        t0 = time.perf_counter()
+        valid += check_part(generated.model).valid
+        geometry += time.perf_counter() - t0
+    wall = time.perf_counter() - clock
+    seconds = {stage: pipeline.timings[stage] - before[stage] for stage in STAGES}
+    seconds["geometry"] = geometry
+
+    def rate(s: float) -> float | None:
+        return count / s if s > 0 else None
+
+    return {"steps": sampling.steps, "count": count, "valid": valid, "valid_share": valid / count,
+            "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
+            "stage_models_per_s": {k: rate(v) for k, v in seconds.items()}}
+
+
+def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed: int = defaults.SEED,
+                   sampling: Sampling | None = None, steps_list: Sequence[int] = defaults.BENCH_STEPS) -> dict:
+    """Per-stage models/s with `sampling` (default: the defaults on the pipeline's device),
+    and end-to-end models/s and valid share for each of `steps_list` (the run at
+    sampling.steps is reused when it is in the list). Nothing is written."""
+    sampling = sampling or Sampling(device=pipeline.device)
+    default = _timed_generate(pipeline, count, seed, sampling)
+    table = [default if k == sampling.steps else _timed_generate(pipeline, count, seed, replace(sampling, steps=k))
+             for k in steps_list]
+    return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed,
+            "sampler": sampling.sampler.value, "mode": sampling.mode.value, "batch_size": sampling.batch_size,
+            "default": default, "table": table}
+
+
+def format_bench_generate(result: dict) -> str:
+    d = result["default"]
+    lines = [f"recad generate: {result['count']} models, {result['sampler'].upper()} {d['steps']} steps, "
+             f"{result['mode']}, batch {result['batch_size']}",
+             f"{'stage':<20}{'seconds':>9}{'models/s':>11}"]
+    for stage, name in _STAGE_NAMES.items():
+        lines.append(f"{name:<20}{d['seconds'][stage]:>9.2f}{_rate(d['stage_models_per_s'][stage]):>11}")
+    lines.append(f"{'end to end':<20}{d['wall_seconds']:>9.2f}{_rate(d['models_per_s']):>11}")
+    lines.append("")
+    lines.append(f"{result['sampler'].upper() + ' steps':<12}{'models/s':>10}{'valid':>9}{'of':>7}{'share':>8}")
+    for row in result["table"]:
+        lines.append(f"{row['steps']:<12}{_rate(row['models_per_s']):>10}{row['valid']:>9}{row['count']:>7}"
+                     f"{100 * row['valid_share']:>7.1f}%")
+    lines.append(describe(result["hardware"]))
+    return "\n".join(lines) + "\n"
+
+
+# --- recad evaluate --------------------------------------------------------------------
+
+def bench_evaluate(protocol, *, count: int = defaults.BENCH_EVALUATE_COUNT, seed: int = defaults.SEED) -> dict:
+    """Seconds of the evaluation protocol on procedural parts (`count` 'generated' ones of
+    seed+2 against `protocol.n_ref` references of seed+1), so it runs with no data: building
+    the meshes, then per run the sampling, the distance fields and estimates, and the exact pairs."""
+    from .evaluate import evaluate, models_set
+
+    clock = time.perf_counter()
+    generated = models_set("generated", synthetic_models(count, seed + 2))
+    reference = models_set("reference", synthetic_models(protocol.n_ref, seed + 1))
+    meshes = time.perf_counter() - clock
+    result = evaluate([generated], [reference], protocol)
+    runs = result["tables"][0]["rows"][0]["runs"]
+    return {"hardware": torch_hardware(protocol.device), "protocol": result["protocol"],
+            "seconds_reference_clouds": result["tables"][0]["reference"]["seconds_clouds"],
+            "generated": generated.valid, "reference": reference.valid, "seconds_meshes": meshes,
+            "runs": [{"exact_pairs": r["exact_pairs"], "all_pairs": r["all_pairs"], **r["seconds"]} for r in runs],
+            "seconds_protocol": sum(r["seconds"]["total"] for r in runs),
+            "seconds_total": time.perf_counter() - clock}
+
+
+def format_bench_evaluate(result: dict) -> str:
+    lines = [f"evaluation protocol: {result['generated']} generated vs {result['reference']} references, "
+             f"{result['protocol']['points']} points, {len(result['runs'])} runs, {result['protocol']['cov_mmd_search']}",
+             f"meshes built and checked: {result['seconds_meshes']:.1f} s",
+             f"{'run':<5}{'sampling':>10}{'fields':>9}{'estimates':>11}{'exact':>9}{'total':>9}{'exact pairs':>14}"]
+    for k, r in enumerate(result["runs"], 1):
+        lines.append(f"{k:<5}{r['sampling']:>10.1f}{r['fields']:>9.1f}{r['estimates']:>11.1f}{r['exact']:>9.1f}"
+                     f"{r['total']:>9.1f}{r['exact_pairs']:>14,}")
+    lines.append(f"reference clouds and fields: {result['seconds_reference_clouds']:.1f} s over the runs")
+    lines.append(f"protocol {result['seconds_protocol']:.0f} s, with the meshes {result['seconds_total']:.0f} s; "
+                 + describe(result["hardware"]))
+    return "\n".join(lines) + "\n"
+
+
+# --- all of them -----------------------------------------------------------------------
+
+def bench_all(pipeline, protocol, *, eval_count: int = defaults.BENCH_EVALUATE_COUNT, seed: int = defaults.SEED,
+              report=print) -> dict:
+    """Every benchmark with its defaults (the evaluation at `eval_count`), one result;
+    `report` gets each one's table as it finishes."""
+    models = synthetic_models()
+    result = {"geometry": {"models": {"synthetic": True, "seed": defaults.SEED, "count": len(models)},
+                           **bench_geometry(models)}}
+    report(f"geometry throughput: {len(models)} models (synthetic, seed {defaults.SEED})\n"
+           + format_bench(result["geometry"]), end="")
+    result["synth"] = bench_synth()
+    report(format_bench_synth(result["synth"]), end="")
+    result["generate"] = bench_generate(pipeline)
+    report(format_bench_generate(result["generate"]), end="")
+    result["evaluate"] = bench_evaluate(protocol, count=eval_count, seed=seed)
+    report(format_bench_evaluate(result["evaluate"]), end="")
+    return result

@@ -13,3 +13,41 @@ SEED = 0
 
 # --- output ----------------------------------------------------------------------------------
 MESH_FORMAT = "stl"
+
+# --- recad interpolate -----------------------------------------------------------------------
+INTERPOLATE_FRAMES = 8
+#: Frames show the decoded rasters' own contours (retrieval would snap to training sketches).
+INTERPOLATE_MODE = "contour"
+
+# --- recad data synth / stats / compare, recad preview ---------------------------------------
+SYNTH_MAX_EXTRUSIONS = 6
+SYNTH_WORKERS = 1
+COMPARE_TOLERANCE = 0.10
+PREVIEW_COUNT = 16
+PREVIEW_COLUMNS = 8
+PREVIEW_SIZE = 160
+
+# --- recad evaluate (HNC-CAD's eval_cad.py protocol) -----------------------------------------
+EVAL_POINTS = 2000
+EVAL_N_REF = 2500
+EVAL_RUNS = 3
+#: Exact Chamfer pairs per row and column of the estimate search (the CPU default).
+EVAL_CANDIDATES = 4
+EVAL_GENERATE_OUT = "out/evaluate-generated"
+
+# --- recad bench -----------------------------------------------------------------------------
+BENCH_GEOMETRY_COUNT = 100
+BENCH_SYNTH_COUNT = 2000
+BENCH_GENERATE_COUNT = 256
+#: PNDM step counts of the speed/quality table.
+BENCH_STEPS = (10, 25, 50)
+BENCH_EVALUATE_COUNT = 10000
+
+# --- recad train: the recipe the bundled model was trained with (scripts/train_bundled.sh) ---
+TRAIN_STEPS = {"vae": 1200, "boxes": 4000, "sketches": 2000}
+TRAIN_BATCH = {"vae": 64, "boxes": 256, "sketches": 64}
+TRAIN_LR = 5e-4  # AdamW, the paper's
+TRAIN_KL_WEIGHT = 1e-6
+N_MAX = 6
+CHECKPOINT_EVERY = 500
+RETRIEVAL_MAX_ENTRIES = 8192

@@ -4,25 +4,53 @@ Training is the paper's: epsilon prediction with an L2 loss on x_t = sqrt(abar_t
 sqrt(1 - abar_t) eps. Sampling uses diffusers' schedulers; `sample` also implements the
 RePaint-style completion the paper uses: known tokens are diffused to the current step and
 put back in place of the sample's at every step, and come out exactly as given.
+
+The noise schedule is data, not code: a trained pipeline keeps the one its denoisers were
+trained on as a diffusers scheduler config (`save_schedule` / `load_schedule`), and every
+sampler is built from it. The constants here only set the schedule of new training runs.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Callable
 
 import torch
 from diffusers import DDPMScheduler, PNDMScheduler
 
+from .errors import RecadFileError, ValidationError
+from .options import Sampler
+from .recad_json import read_json
+
 TRAIN_TIMESTEPS = 1000
 BETA_SCHEDULE = "squaredcos_cap_v2"
-SAMPLERS = ("pndm", "ddpm")
+#: The config file diffusers' save_config writes into a scheduler folder.
+SCHEDULE_FILE = "scheduler_config.json"
 
 Denoiser = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (x_t, timesteps (B,)) -> eps
 
 
 def train_scheduler() -> DDPMScheduler:
+    """The noise schedule of a new training run."""
     return DDPMScheduler(num_train_timesteps=TRAIN_TIMESTEPS, beta_schedule=BETA_SCHEDULE,
                          prediction_type="epsilon", clip_sample=False)
+
+
+def save_schedule(schedule: DDPMScheduler, folder: str | Path) -> None:
+    schedule.save_config(str(folder))
+
+
+def load_schedule(folder: str | Path) -> DDPMScheduler:
+    """The training schedule saved in `folder`; a missing, foreign or broken config is a
+    RecadFileError that names it."""
+    path = Path(folder) / SCHEDULE_FILE
+    config = read_json(path, "noise schedule ")
+    if not isinstance(config, dict) or config.get("_class_name") != DDPMScheduler.__name__:
+        raise RecadFileError(f"noise schedule {path}: not a DDPMScheduler config")
+    try:
+        return DDPMScheduler.from_config(config)
+    except (ValueError, TypeError, NotImplementedError) as exc:  # what the schedulers' __init__ raise on bad values
+        raise RecadFileError(f"noise schedule {path}: {exc}") from None
 
 
 def ddpm_loss(denoiser: Denoiser, x0: torch.Tensor, scheduler: DDPMScheduler,
@@ -33,15 +61,16 @@ def ddpm_loss(denoiser: Denoiser, x0: torch.Tensor, scheduler: DDPMScheduler,
     return torch.mean((denoiser(scheduler.add_noise(x0, noise, t), t) - noise) ** 2)
 
 
-def make_sampler(kind: str, steps: int):
-    """A sampling scheduler with `steps` steps on the training noise schedule."""
-    if kind not in SAMPLERS:
-        raise ValueError(f"unknown sampler {kind!r}; choose one of {', '.join(SAMPLERS)}")
+def make_sampler(kind: Sampler | str, steps: int, schedule: DDPMScheduler):
+    """A sampling scheduler with `steps` steps on the training noise `schedule`."""
+    try:
+        kind = Sampler(kind)
+    except ValueError:
+        raise ValidationError(f"unknown sampler {kind!r}; choose one of {', '.join(s.value for s in Sampler)}") from None
     if steps < 1:
-        raise ValueError("the number of sampling steps must be at least 1")
-    config = train_scheduler().config
-    sampler = (PNDMScheduler.from_config(config, skip_prk_steps=True) if kind == "pndm"
-               else DDPMScheduler.from_config(config))
+        raise ValidationError("the number of sampling steps must be at least 1")
+    sampler = (PNDMScheduler.from_config(schedule.config, skip_prk_steps=True) if kind is Sampler.PNDM
+               else DDPMScheduler.from_config(schedule.config))
     sampler.set_timesteps(steps)
     return sampler
 
@@ -53,21 +82,21 @@ def _noise(shape: tuple[int, ...], generators: list[torch.Generator]) -> torch.T
 
 
 @torch.no_grad()
-def sample(denoiser: Denoiser, shape: tuple[int, ...], kind: str, steps: int, generators: list[torch.Generator],
-           known: torch.Tensor | None = None, known_mask: torch.Tensor | None = None) -> torch.Tensor:
-    """Denoise Gaussian noise of `shape` (one generator per row). Where `known_mask`
-    (broadcastable to shape) is true, the sample is replaced by `known` diffused to each
-    step (and by `known` itself at the end)."""
-    sampler = make_sampler(kind, steps)
-    forward = train_scheduler()
+def sample(denoiser: Denoiser, shape: tuple[int, ...], generators: list[torch.Generator], *, kind: Sampler | str,
+           steps: int, schedule: DDPMScheduler, known: torch.Tensor | None = None,
+           known_mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Denoise Gaussian noise of `shape` (one generator per row) on the training `schedule`.
+    Where `known_mask` (broadcastable to shape) is true, the sample is replaced by `known`
+    diffused to each step (and by `known` itself at the end)."""
+    sampler = make_sampler(kind, steps, schedule)
     x = _noise(shape, generators)
     for t in sampler.timesteps:
         if known is not None:
-            noised = forward.add_noise(known, _noise(shape, generators), t.reshape(1).long())
+            noised = schedule.add_noise(known, _noise(shape, generators), t.reshape(1).long())
             x = torch.where(known_mask, noised, x)
         eps = denoiser(x, torch.full((shape[0],), int(t), dtype=torch.long))
         # DDPM adds fresh noise at each step; diffusers draws it per row from the list
-        step = sampler.step(eps, t, x, generator=generators) if kind == "ddpm" else sampler.step(eps, t, x)
+        step = sampler.step(eps, t, x, generator=generators) if Sampler(kind) is Sampler.DDPM else sampler.step(eps, t, x)
         x = step.prev_sample
     if known is not None:
         x = torch.where(known_mask, known, x)

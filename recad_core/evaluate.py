@@ -36,8 +36,6 @@ single KD-tree, exact search) on the CPU and torch distances on CUDA.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -49,17 +47,19 @@ import numpy as np
 import torch
 import trimesh
 
+from . import defaults
 from .boxes import ExtrusionBox
 from .dataset import iter_model_paths, load_models
 from .dedup import model_key
-from .mesh_export import FORMATS, read_back_problem
+from .errors import RecadFileError
+from .mesh_export import FORMATS
 from .metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and_novel
 from .model import CADModel, Extrusion
+from .recad_json import read_json
+from .validity import check_part, read_back
 
-#: Protocol defaults (HNC-CAD's eval_cad.py): points per cloud, references per run, runs.
-POINTS, N_REF, RUNS = 2000, 2500, 3
-#: Nodes per axis of the per-cloud distance fields; exact pairs per row and column (estimate search).
-NODES, CANDIDATES = 24, 4
+#: Nodes per axis of the per-cloud distance fields.
+NODES = 24
 #: Threads for KD-tree work (the CPU's cores).
 WORKERS = os.cpu_count() or 1
 #: A pair is skipped only when its bound beats the best by this relative margin (float rounding).
@@ -84,24 +84,22 @@ class EvalSet:
 
 
 def checked_mesh(model: CADModel) -> trimesh.Trimesh | None:
-    """The model's mesh as the core checks it (built, exported to STL, read back as a
-    closed manifold), read from those STL bytes as HNC-CAD samples its exported files; None
-    when the model is not valid."""
-    from .batch import check_model  # lazy: batch imports the pipeline
-
-    checked = check_model(model, "stl", False)
-    return _mesh_of(checked.data, "stl") if checked.valid else None
-
-
-def _mesh_of(data: bytes, fmt: str) -> trimesh.Trimesh:
-    mesh = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
-    mesh.merge_vertices()
-    return mesh
+    """The model's mesh as `validity.check_part` checks it (built, exported to STL, read back
+    as a closed, consistently wound 2-manifold and welded), the way HNC-CAD samples its
+    exported files; None when the model is not valid."""
+    return check_part(model).mesh
 
 
 def models_set(name: str, models: Sequence[CADModel], total: int | None = None) -> EvalSet:
     meshes = [m for m in map(checked_mesh, models) if m is not None]
     return EvalSet(name, meshes, list(models), len(models) if total is None else total)
+
+
+def _run_total(summary: Path) -> int:
+    data = read_json(summary, "summary ")
+    if not isinstance(data, dict) or not isinstance(data.get("total"), int):
+        raise RecadFileError(f"{summary}: not a recad generate summary (no integer \"total\")")
+    return data["total"]
 
 
 def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
@@ -115,14 +113,14 @@ def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
     if paths:
         models = [m for _, m in load_models(paths) if isinstance(m, CADModel)]
         summary = folder / "summary.json"
-        total = json.loads(summary.read_text())["total"] if summary.is_file() else len(paths)
+        total = _run_total(summary) if summary.is_file() else len(paths)
         return models_set(name, models, total)
     files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in FORMATS)
     meshes = []
     for path in files:
-        data, fmt = path.read_bytes(), path.suffix.lower().lstrip(".")
-        if read_back_problem(data, fmt) is None:
-            meshes.append(_mesh_of(data, fmt))
+        mesh, _ = read_back(path.read_bytes(), path.suffix.lower().lstrip("."))
+        if mesh is not None:
+            meshes.append(mesh)
     return EvalSet(name, meshes, None, len(files))
 
 
@@ -280,8 +278,9 @@ def _scan(bounds: np.ndarray, order: np.ndarray, best: float, exact: Callable[[n
     return best, arg
 
 
-def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, device: str = "cpu",
-                    candidates: int | None = CANDIDATES, nodes: int = NODES, workers: int = WORKERS) -> Matches:
+def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, device: str = defaults.DEVICE,
+                    candidates: int | None = defaults.EVAL_CANDIDATES, nodes: int = NODES,
+                    workers: int = WORKERS) -> Matches:
     """COV / MMD minima between generated clouds a (M, n, 3) and references b (K, n, 3).
     With `candidates` = k, each row and column takes exact distances of its k best-estimated
     pairs (plus any pair already known); with None, the exact search (see the module
@@ -335,14 +334,14 @@ def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, device: str 
 
 @dataclass(frozen=True)
 class Protocol:
-    points: int = POINTS
-    n_ref: int = N_REF
+    points: int = defaults.EVAL_POINTS
+    n_ref: int = defaults.EVAL_N_REF
     n_gen: int | None = None  # None: every valid generated model
-    runs: int = RUNS
-    seed: int = 0
+    runs: int = defaults.EVAL_RUNS
+    seed: int = defaults.SEED
     center: bool = True
-    device: str = "cpu"
-    candidates: int | None = CANDIDATES  # None: the exact search
+    device: str = defaults.DEVICE
+    candidates: int | None = defaults.EVAL_CANDIDATES  # None: the exact search
 
     def describe(self) -> dict:
         return {"points": self.points, "n_ref": self.n_ref, "n_gen": self.n_gen or "all valid", "runs": self.runs,
@@ -441,39 +440,3 @@ def format_table(result: dict) -> str:
 def train_keys_of(folder: str | Path) -> tuple[list[CADModel], set[str]]:
     models = [m for _, m in load_models(iter_model_paths(folder)) if isinstance(m, CADModel)]
     return models, {model_key(m) for m in models}
-
-
-def bench_evaluate(count: int, n_ref: int, protocol: Protocol, seed: int = 0) -> dict:
-    """Seconds of the protocol on procedural parts (`count` 'generated' ones of seed+2 against
-    `n_ref` references of seed+1), so it runs with no data: building the meshes, then per run
-    the sampling, the distance fields and estimates, and the exact pairs."""
-    from .bench import hardware
-    from .synth.generate import synth_model
-
-    clock = time.perf_counter()
-    generated = models_set("generated", [synth_model(seed + 2, i) for i in range(count)])
-    reference = models_set("reference", [synth_model(seed + 1, i) for i in range(n_ref)])
-    meshes = time.perf_counter() - clock
-    result = evaluate([generated], [reference], protocol)
-    runs = result["tables"][0]["rows"][0]["runs"]
-    return {"hardware": {**hardware(), "torch_threads": torch.get_num_threads()}, "protocol": result["protocol"],
-            "seconds_reference_clouds": result["tables"][0]["reference"]["seconds_clouds"],
-            "generated": generated.valid, "reference": reference.valid, "seconds_meshes": meshes,
-            "runs": [{"exact_pairs": r["exact_pairs"], "all_pairs": r["all_pairs"], **r["seconds"]} for r in runs],
-            "seconds_protocol": sum(r["seconds"]["total"] for r in runs),
-            "seconds_total": time.perf_counter() - clock}
-
-
-def format_bench_evaluate(result: dict) -> str:
-    lines = [f"evaluation protocol: {result['generated']} generated vs {result['reference']} references, "
-             f"{result['protocol']['points']} points, {len(result['runs'])} runs, {result['protocol']['cov_mmd_search']}",
-             f"meshes built and checked: {result['seconds_meshes']:.1f} s",
-             f"{'run':<5}{'sampling':>10}{'fields':>9}{'estimates':>11}{'exact':>9}{'total':>9}{'exact pairs':>14}"]
-    for k, r in enumerate(result["runs"], 1):
-        lines.append(f"{k:<5}{r['sampling']:>10.1f}{r['fields']:>9.1f}{r['estimates']:>11.1f}{r['exact']:>9.1f}"
-                     f"{r['total']:>9.1f}{r['exact_pairs']:>14,}")
-    hw = result["hardware"]
-    lines.append(f"reference clouds and fields: {result['seconds_reference_clouds']:.1f} s over the runs")
-    lines.append(f"protocol {result['seconds_protocol']:.0f} s, with the meshes {result['seconds_total']:.0f} s; "
-                 f"hardware: {hw['cpu_count']} CPUs, {hw['platform']}, Python {hw['python']}")
-    return "\n".join(lines) + "\n"

@@ -1,20 +1,23 @@
-"""RecadPipeline: the sketch VAE, the two denoisers and the retrieval database, and the one
-entry point that composes them (unconditional, guided, box-conditional and completion),
-plus sketch interpolation.
+"""RecadPipeline: the sketch VAE, the two denoisers, their noise schedule and the retrieval
+database, and the one entry point that composes them (unconditional, guided, box-conditional
+and completion), plus sketch interpolation.
 
 Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the latent
 sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
-default, take their nearest training sketch's vector loops (`mode="retrieval"`), else the
-decoded raster's contours (`mode="contour"`). A model's padding copies are collapsed, and
+default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
+decoded raster's contours (`Mode.CONTOUR`). A model's padding copies are collapsed, and
 its Booleans are built unions first, then subtracts.
 
-Saved layout (`save_pretrained` / `from_pretrained`): `vae/`, `box_denoiser/`,
-`sketch_denoiser/` (diffusers configs + safetensors) and `retrieval/`. Loading never
-unpickles; a missing or corrupt file is a RecadFileError that names it.
+Saved layout (`save_pretrained` / `from_pretrained`): the index `recad_pipeline.json`
+(format version, `n_max`, and each component's folder), `vae/`, `box_denoiser/`,
+`sketch_denoiser/` (diffusers configs + safetensors), `scheduler/` (the diffusers config of
+the noise schedule the denoisers were trained on) and `retrieval/`. Loading never unpickles;
+a missing or corrupt file, or a folder without the index, is a RecadFileError that names it.
 """
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -23,17 +26,29 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from . import defaults
 from . import encoding as enc
-from .boxes import Direction, ExtrusionBox, Op
-from .diffusion import sample
+from .boxes import Direction, Op
+from .diffusion import load_schedule, sample, save_schedule, train_scheduler
 from .errors import RecadFileError, ValidationError
+from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
+from .options import Conditioning, Mode, Sampling
+from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
 
 #: The bundled model, shipped inside the package.
 BUNDLED = Path(__file__).resolve().parent / "weights"
-MODES = ("retrieval", "contour")
+#: The index file of a saved pipeline, and the version of the layout it describes.
+INDEX_FILE = "recad_pipeline.json"
+FORMAT = "recad-pipeline"
+FORMAT_VERSION = 1
+#: Component -> its folder in a saved pipeline (the index records them; these are what we write).
+COMPONENTS = {"vae": "vae", "box_denoiser": "box_denoiser", "sketch_denoiser": "sketch_denoiser",
+              "scheduler": "scheduler", "retrieval": "retrieval"}
+#: The stages generate() times, in order (RecadPipeline.timings keys).
+STAGES = ("boxes", "sketches", "decode")
 #: Two sampled slots with the same direction and op whose corners differ by less than this
 #: (normalized units, the model spans 2) are one extrusion and its padding copy.
 DUPLICATE_TOLERANCE = 0.05
@@ -49,37 +64,65 @@ class Generated:
     reason: str | None = None
 
 
-def parse_guidance(text: str) -> list[tuple[Direction, Op]]:
-    """'z:union,z:subtract,x:union' -> [(z, union), (z, subtract), (x, union)]."""
-    out = []
-    for item in filter(None, (part.strip() for part in text.split(","))):
-        try:
-            d, o = item.split(":")
-            out.append((Direction(d.strip().lower()), Op(o.strip().lower())))
-        except ValueError:
-            raise ValidationError(f"guidance item {item!r} is not direction:op (e.g. z:union)") from None
-    if not out:
-        raise ValidationError("guidance is empty")
-    if out[0][1] is not Op.UNION and all(o is Op.SUBTRACT for _, o in out):
-        raise ValidationError("guidance needs at least one union")
-    return out
-
-
 def _load_part(cls, folder: Path):
     if not (folder / "config.json").is_file():
         raise RecadFileError(f"{folder}: missing config.json (not a trained RECAD component)")
     try:
         return cls.from_pretrained(str(folder), use_safetensors=True, low_cpu_mem_usage=False)
-    except Exception as exc:  # diffusers raises OSError, ValueError, safetensors errors ...
+    # diffusers raises OSError for missing, unreadable or corrupt files and configs, the
+    # constructors ValueError / TypeError for bad config values, torch RuntimeError for tensors
+    # of the wrong shape
+    except (OSError, ValueError, TypeError, RuntimeError) as exc:
         raise RecadFileError(f"{folder}: cannot load weights ({type(exc).__name__}: {exc})") from None
 
 
+def write_index(root: str | Path, n_max: int) -> None:
+    """The index that makes `root` a pipeline folder `from_pretrained` accepts."""
+    index = {"format": FORMAT, "version": FORMAT_VERSION, "n_max": int(n_max), "components": COMPONENTS}
+    write_atomic(Path(root) / INDEX_FILE, json.dumps(index, indent=2) + "\n")
+
+
+def read_index(root: Path) -> tuple[dict[str, Path], int]:
+    """Each component's folder and n_max, from a pipeline folder's index; an old or foreign folder is
+    a RecadFileError naming what is missing."""
+    path = root / INDEX_FILE
+    if not path.is_file():
+        present = [name for name in COMPONENTS if (root / name).is_dir()]
+        why = (f"it has {', '.join(present)} but no {INDEX_FILE} (saved by an older RECAD, or not a complete "
+               f"pipeline): re-run the training stages into it, or save it with RecadPipeline.save_pretrained"
+               if present else f"no {INDEX_FILE} and none of {', '.join(COMPONENTS)}")
+        raise RecadFileError(f"{root}: not a RECAD pipeline folder ({why})")
+    index = read_json(path, "pipeline index ")
+    if not isinstance(index, dict) or index.get("format") != FORMAT:
+        raise RecadFileError(f"{path}: not a RECAD pipeline index (no \"format\": \"{FORMAT}\")")
+    if index.get("version") != FORMAT_VERSION:
+        raise RecadFileError(f"{path}: pipeline format version {index.get('version')!r}; this RECAD reads "
+                             f"version {FORMAT_VERSION}")
+    components = index.get("components")
+    if not isinstance(components, dict):
+        raise RecadFileError(f"{path}: \"components\" must be an object of component folders")
+    missing = [name for name in COMPONENTS if not isinstance(components.get(name), str)]
+    if missing:
+        raise RecadFileError(f"{path}: no folder given for {', '.join(missing)}")
+    folders = {name: root / components[name] for name in COMPONENTS}
+    absent = [f"{name} ({folder})" for name, folder in folders.items() if not folder.is_dir()]
+    if absent:
+        raise RecadFileError(f"{root}: missing component folder(s): {', '.join(absent)}")
+    if not isinstance(index.get("n_max"), int):
+        raise RecadFileError(f"{path}: \"n_max\" must be an integer")
+    return folders, index["n_max"]
+
+
 class RecadPipeline:
-    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, device: str = "cpu"):
+    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, schedule=None,
+                 device: str = defaults.DEVICE):
+        """`schedule` is the diffusers DDPMScheduler the denoisers were trained on (default:
+        the schedule of new training runs, `diffusion.train_scheduler()`)."""
         self.vae = vae.to(device).eval()
         self.box_denoiser = box_denoiser.to(device).eval()
         self.sketch_denoiser = sketch_denoiser.to(device).eval()
         self.retrieval = retrieval
+        self.schedule = schedule if schedule is not None else train_scheduler()
         self.device = device
         #: Seconds spent per stage ("boxes", "sketches", "decode") by generate(), summed over calls.
         self.timings: Counter = Counter()
@@ -92,7 +135,7 @@ class RecadPipeline:
     # --- loading -----------------------------------------------------------------------
 
     @classmethod
-    def from_pretrained(cls, path: str | Path | None = None, device: str = "cpu") -> "RecadPipeline":
+    def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE) -> "RecadPipeline":
         """Load a saved pipeline; with no path, the bundled model (no network)."""
         from diffusers import AutoencoderKL
 
@@ -102,37 +145,51 @@ class RecadPipeline:
         root = Path(path) if path is not None else BUNDLED
         if not root.is_dir():
             raise RecadFileError(f"{root}: no such pipeline folder")
-        return cls(_load_part(AutoencoderKL, root / "vae"), _load_part(BoxDenoiser, root / "box_denoiser"),
-                   _load_part(SketchDenoiser, root / "sketch_denoiser"), SketchRetrieval.load(root / "retrieval"),
-                   device)
+        folders, n_max = read_index(root)
+        box_denoiser = _load_part(BoxDenoiser, folders["box_denoiser"])
+        if int(box_denoiser.config.n_max) != n_max:
+            raise RecadFileError(f"{root / INDEX_FILE}: n_max {n_max}, but the box denoiser has "
+                                 f"{box_denoiser.config.n_max} slots")
+        return cls(_load_part(AutoencoderKL, folders["vae"]), box_denoiser,
+                   _load_part(SketchDenoiser, folders["sketch_denoiser"]), SketchRetrieval.load(folders["retrieval"]),
+                   load_schedule(folders["scheduler"]), device)
 
     def save_pretrained(self, path: str | Path) -> None:
+        """Every component, then the index (so a half-written folder does not load)."""
         root = Path(path)
-        self.vae.save_pretrained(str(root / "vae"))
-        self.box_denoiser.save_pretrained(str(root / "box_denoiser"))
-        self.sketch_denoiser.save_pretrained(str(root / "sketch_denoiser"))
-        self.retrieval.save(root / "retrieval")
+        self.vae.save_pretrained(str(root / COMPONENTS["vae"]))
+        self.box_denoiser.save_pretrained(str(root / COMPONENTS["box_denoiser"]))
+        self.sketch_denoiser.save_pretrained(str(root / COMPONENTS["sketch_denoiser"]))
+        save_schedule(self.schedule, root / COMPONENTS["scheduler"])
+        self.retrieval.save(root / COMPONENTS["retrieval"])
+        write_index(root, self.n_max)
 
     # --- the pieces ---------------------------------------------------------------------
 
-    def _guidance_set(self, rng: np.random.Generator, at_least: int = 1,
-                      exactly: int | None = None) -> list[tuple[Direction, Op]]:
-        """A (direction, op) set drawn from the training histogram (with at least, or exactly, n items)."""
+    def _guidance_choices(self, at_least: int = 1, exactly: int | None = None) -> list[int]:
+        """Indices of the training histogram's (direction, op) sets with at least, or exactly, n items."""
         ok = [i for i, s in enumerate(self._guidance_sets) if (len(s) == exactly if exactly else len(s) >= at_least)]
         if not ok:
             wanted = f"exactly {exactly}" if exactly else f"{at_least} or more"
             raise ValidationError(f"the model never saw a part with {wanted} extrusions")
+        return ok
+
+    def _guidance_set(self, rng: np.random.Generator, at_least: int = 1,
+                      exactly: int | None = None) -> list[tuple[Direction, Op]]:
+        """A (direction, op) set drawn from the training histogram (with at least, or exactly, n items)."""
+        ok = self._guidance_choices(at_least, exactly)
         p = self._guidance_p[ok] / self._guidance_p[ok].sum()
         return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
 
-    def _sample_coords(self, guide: torch.Tensor, steps: int, sampler: str, generators: list[torch.Generator],
+    def _sample_coords(self, guide: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
                        known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
         def eps(x, t):
             return self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
 
-        return sample(eps, (guide.shape[0], self.n_max, enc.COORDS), sampler, steps, generators, known, mask)
+        return sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
+                      steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
 
-    def _sample_latents(self, boxes: torch.Tensor, steps: int, sampler: str, generators: list[torch.Generator],
+    def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
                         known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
         def eps(x, t):
             return self.sketch_denoiser(x.to(self.device), boxes.to(self.device), t.to(self.device)).cpu()
@@ -140,7 +197,8 @@ class RecadPipeline:
         scale = float(self.sketch_denoiser.config.latent_scale)
         shape = (boxes.shape[0], self.n_max, 3, 4, 4)
         known = None if known is None else known / scale
-        return sample(eps, shape, sampler, steps, generators, known, mask) * scale
+        return sample(eps, shape, generators, kind=sampling.sampler, steps=sampling.steps, schedule=self.schedule,
+                      known=known, known_mask=mask) * scale
 
     @torch.no_grad()
     def encode_sketches(self, rasters: np.ndarray) -> torch.Tensor:
@@ -151,10 +209,10 @@ class RecadPipeline:
         return encode_mean(self.vae, x).cpu()
 
     @torch.no_grad()
-    def decode_sketches(self, latents: torch.Tensor, mode: str) -> list[Sketch | None]:
+    def decode_sketches(self, latents: torch.Tensor, mode: Mode) -> list[Sketch | None]:
         """Sketches of latents (K, 3, 4, 4): the nearest training sketch, or the decoded raster
         (None where it is empty)."""
-        if mode == "retrieval":
+        if Mode(mode) is Mode.RETRIEVAL:
             return [self.retrieval.sketch(int(i)) for i in self.retrieval.nearest(latents)]
         from .models.sketch_vae import decode_raster
 
@@ -163,42 +221,52 @@ class RecadPipeline:
 
     # --- generation ---------------------------------------------------------------------
 
-    def generate(self, count: int, seed: int = 0, steps: int = 25, sampler: str = "pndm",
-                 mode: str = "retrieval", guidance: list[tuple[Direction, Op]] | None = None,
-                 boxes: list[ExtrusionBox] | None = None, normalization: Normalization | None = None,
-                 complete: CADModel | None = None, batch_size: int = 256, start: int = 0,
-                 extrusions: int | None = None) -> list[Generated]:
-        """Models start .. start+count-1 of `seed`. With `guidance` the number and kinds of
-        extrusions are given; with `extrusions` only their number (the kinds are drawn from
-        the training parts with that many); with `boxes` (normalized, plus the normalization back to the
-        user's units) only sketches are generated; with `complete` the given extrusions are
-        kept and more are added. Model i draws its noise from (seed, i) alone."""
-        if mode not in MODES:
-            raise ValidationError(f"unknown sketch mode {mode!r}; choose retrieval or contour")
-        given = boxes if boxes is not None else guidance
+    def check(self, sampling: Sampling, conditioning: Conditioning) -> None:
+        """Raise a ValidationError when this model cannot sample with these options."""
+        if sampling.device != self.device:
+            raise ValidationError(f"the options ask for device {sampling.device}, the pipeline is loaded on "
+                                  f"{self.device}")
+        if sampling.guidance is not None and (conditioning.boxes is not None or conditioning.complete is not None
+                                              or conditioning.extrusions is not None):
+            raise ValidationError("guidance fixes the extrusions itself: give it without boxes, a partial model "
+                                  "or a number of extrusions")
+        given = conditioning.boxes if conditioning.boxes is not None else sampling.guidance
         if given is not None and len(given) > self.n_max:
             raise ValidationError(f"{len(given)} extrusions asked for, this model handles at most {self.n_max}")
-        if extrusions is not None and not 1 <= extrusions <= self.n_max:
-            raise ValidationError(f"{extrusions} extrusions asked for; this model makes 1 to {self.n_max}")
-        if complete is not None and len(complete) >= self.n_max:
-            raise ValidationError(f"the partial model already has {len(complete)} extrusions (at most {self.n_max})")
-        if complete is not None and normalization is None:
-            normalization = complete.normalization
+        n = conditioning.extrusions
+        if n is not None and not 1 <= n <= self.n_max:
+            raise ValidationError(f"{n} extrusions asked for; this model makes 1 to {self.n_max}")
+        if n is not None:
+            self._guidance_choices(exactly=n)
+        if conditioning.complete is not None:
+            if len(conditioning.complete) >= self.n_max:
+                raise ValidationError(f"the partial model already has {len(conditioning.complete)} extrusions "
+                                      f"(at most {self.n_max})")
+            self._guidance_choices(at_least=len(conditioning.complete) + 1)
+
+    def generate(self, count: int, *, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
+                 conditioning: Conditioning = Conditioning(), start: int = 0) -> list[Generated]:
+        """Models start .. start+count-1 of `seed`, in batches of `sampling.batch_size`.
+        Model i draws its noise from (seed, i) alone. With `sampling.guidance` the number
+        and kinds of extrusions are given; `conditioning` gives their number only (the kinds
+        are drawn from the training parts with that many), or the boxes (only sketches are
+        sampled), or a partial model whose extrusions are kept and added to."""
+        self.check(sampling, conditioning)
         results: list[Generated] = []
-        for first in range(start, start + count, batch_size):
-            indices = list(range(first, min(first + batch_size, start + count)))
-            results += self._batch(indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete,
-                                   extrusions)
+        for first in range(start, start + count, sampling.batch_size):
+            indices = list(range(first, min(first + sampling.batch_size, start + count)))
+            results += self._batch(indices, seed, sampling, conditioning)
         return results
 
-    def _items(self, rng: np.random.Generator, guidance, boxes, fixed, extrusions) -> list[tuple[Direction, Op]]:
+    def _items(self, rng: np.random.Generator, sampling: Sampling, conditioning: Conditioning,
+               fixed: list[Extrusion]) -> list[tuple[Direction, Op]]:
         """The (direction, op) of each extrusion of one model: given, or drawn from the histogram."""
-        if boxes is not None:
-            return [(x.direction, x.op) for x in boxes]
-        if guidance is not None:
-            return list(guidance)
+        if conditioning.boxes is not None:
+            return [(x.direction, x.op) for x in conditioning.boxes]
+        if sampling.guidance is not None:
+            return list(sampling.guidance)
         if not fixed:
-            return self._guidance_set(rng, exactly=extrusions)
+            return self._guidance_set(rng, exactly=conditioning.extrusions)
         items = [(e.box.direction, e.box.op) for e in fixed]
         drawn = self._guidance_set(rng, len(fixed) + 1)  # a whole part with more extrusions
         extra = list(drawn)
@@ -207,17 +275,18 @@ class RecadPipeline:
                 extra.remove(item)
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
-    def _batch(self, indices, seed, steps, sampler, mode, guidance, boxes, normalization, complete, extrusions):
+    def _batch(self, indices: list[int], seed: int, sampling: Sampling, conditioning: Conditioning) -> list[Generated]:
         n = len(indices)
+        boxes = conditioning.boxes
         rngs = [np.random.default_rng([seed, i]) for i in indices]
         generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
-        fixed = [] if complete is None else list(complete.extrusions)
-        given = fixed or boxes or []
+        fixed = [] if conditioning.complete is None else list(conditioning.complete.extrusions)
+        given = fixed or list(boxes or [])
         sources, guides = [], []
         known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
         known = np.zeros((n, self.n_max), bool)
         for b, rng in enumerate(rngs):
-            items = self._items(rng, guidance, boxes, fixed, extrusions)
+            items = self._items(rng, sampling, conditioning, fixed)
             source = [int(i) for i in enc.padded_sources(len(items), self.n_max, rng)]
             sources.append(source)
             guides.append([enc.guidance_vector(*items[i]) for i in source])
@@ -231,8 +300,8 @@ class RecadPipeline:
             coords = torch.as_tensor(known_coords)
         else:
             mask = torch.as_tensor(known)[..., None] if fixed else None
-            coords = self._sample_coords(guide, steps, sampler, generators,
-                                         torch.as_tensor(known_coords) if fixed else None, mask)
+            coords = self._sample_coords(guide, sampling, generators, torch.as_tensor(known_coords) if fixed else None,
+                                         mask)
         clock = self._lap("boxes", clock)
         known_latents = mask = None
         if fixed:
@@ -243,12 +312,11 @@ class RecadPipeline:
                     if i < len(fixed):
                         known_latents[b, slot] = fixed_latents[i]
             mask = torch.as_tensor(known)[..., None, None, None]
-        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), steps, sampler, generators,
-                                       known_latents, mask)
+        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known_latents, mask)
         clock = self._lap("sketches", clock)
-        sketches = self.decode_sketches(latents.reshape(-1, 3, 4, 4), mode)
+        sketches = self.decode_sketches(latents.reshape(-1, 3, 4, 4), sampling.mode)
         out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[b * self.n_max:(b + 1) * self.n_max],
-                              sources[b], given, normalization, seed, i)
+                              sources[b], given, conditioning.normalization, seed, i)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
@@ -294,7 +362,8 @@ class RecadPipeline:
 
     # --- interpolation ------------------------------------------------------------------
 
-    def interpolate(self, a: Sketch, b: Sketch, count: int, mode: str = "contour") -> list[Sketch | None]:
+    def interpolate(self, a: Sketch, b: Sketch, count: int, *,
+                    mode: Mode = Mode(defaults.INTERPOLATE_MODE)) -> list[Sketch | None]:
         """`count` sketches from a to b along the straight line between their latents."""
         za, zb = self.encode_sketches(np.stack([a.raster, b.raster]))
         ts = torch.linspace(0.0, 1.0, count)[:, None, None, None]

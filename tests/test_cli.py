@@ -16,8 +16,9 @@ import trimesh
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization, Sketch
 from recad_core.cli import main
 from recad_core.curves import Circle, Line, Loop, Profile
-from recad_core.mesh_export import FORMATS, read_back_problem
+from recad_core.mesh_export import FORMATS
 from recad_core.recad_json import load, save
+from recad_core.validity import read_back
 
 
 def square_sketch() -> Sketch:
@@ -65,7 +66,7 @@ def test_mesh_dataset_writes_meshes_and_summary(capsys, dataset: Path, tmp_path:
     assert "meshed 2 of 4 models" in stdout
     assert sorted(p.name for p in out.iterdir()) == ["cube.stl", "disc.stl", "summary.json"]
     for name in ("cube.stl", "disc.stl"):
-        assert read_back_problem((out / name).read_bytes(), "stl") is None
+        assert read_back((out / name).read_bytes(), "stl")[1] is None
     summary = json.loads((out / "summary.json").read_text())
     assert summary["total"] == 4 and summary["valid"] == 2
     assert summary["invalid"] == {"empty solid": 1, "unreadable file": 1}
@@ -79,7 +80,7 @@ def test_mesh_one_file_in_every_format(capsys, tmp_path: Path, fmt: str) -> None
     src = save(model((CUBE, disc_sketch()), model_id="part"), tmp_path / "part.recad.json")
     rc, _, stderr = run(capsys, "mesh", src, "--out", tmp_path / "out", "--format", fmt)
     assert rc == 0 and stderr == ""  # no progress bar for a single file
-    assert read_back_problem((tmp_path / "out" / f"part.{fmt}").read_bytes(), fmt) is None
+    assert read_back((tmp_path / "out" / f"part.{fmt}").read_bytes(), fmt)[1] is None
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["valid"] == 1
 
 

@@ -16,17 +16,17 @@ import torch
 import trimesh
 
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization
-from recad_core.batch import run_generate
+from recad_core.batch.generate import run_generate
 from recad_core.cli import main
-from recad_core.mesh_export import read_back_problem
 from recad_core.models.box_denoiser import BoxDenoiser
 from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, encode_mean
 from recad_core.pipeline import RecadPipeline
 from recad_core.recad_json import dumps, load, save
 from recad_core.retrieval import SketchRetrieval
-from recad_core.solid import build_solid
+from recad_core.options import Sampling
 from recad_core.synth.generate import synth_model
+from recad_core.validity import check_part, read_back
 
 from helpers import full_sketch
 
@@ -106,11 +106,11 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
     for i in valid:
         model = load(out / f"{i}.recad.json")
         assert model.id == str(i) and model.provenance["index"] == i
-        assert build_solid(model).valid
-        assert read_back_problem((out / f"{i}.stl").read_bytes(), "stl") is None
+        assert check_part(model).valid
+        assert read_back((out / f"{i}.stl").read_bytes(), "stl")[1] is None
     # the batch runner makes exactly the models RecadPipeline.generate makes for the whole count
     pipeline = RecadPipeline.from_pretrained(weights)
-    direct = pipeline.generate(12, seed=1, steps=2, batch_size=4)
+    direct = pipeline.generate(12, seed=1, sampling=Sampling(steps=2, batch_size=4))
     for i in valid:
         assert (out / f"{i}.recad.json").read_text() == dumps(replace(direct[i].model, id=str(i)))
 
@@ -230,7 +230,7 @@ def test_run_generate_rejects_a_bad_format(weights: Path, tmp_path: Path) -> Non
     from recad_core.errors import ValidationError
 
     with pytest.raises(ValidationError, match="format"):
-        run_generate(RecadPipeline.from_pretrained(weights), tmp_path / "out", 2, fmt="dxf", progress=False)
+        run_generate(RecadPipeline.from_pretrained(weights), tmp_path / "out", count=2, fmt="dxf", progress=False)
     assert not (tmp_path / "out").exists()
 
 
@@ -306,7 +306,7 @@ def test_interpolate_writes_frames_and_buildable_models(capsys, weights: Path, t
         image = cv2.imread(str(out / f"{k}.png"), cv2.IMREAD_UNCHANGED)
         assert image.shape[:2] == (256, 256)
         model = load(out / f"{k}.recad.json")
-        assert build_solid(model).valid
+        assert check_part(model).valid
         assert model.extrusions[0].box == a.extrusions[0].box
         other = model.extrusions[1]
         assert other.box == cut and other.sketch.to_dict() == a.extrusions[1].sketch.to_dict()

@@ -11,12 +11,13 @@ import torch
 
 from recad_core import encoding as enc
 from recad_core.boxes import Direction, Op
-from recad_core.diffusion import make_sampler, sample
+from recad_core.diffusion import make_sampler, sample, train_scheduler
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.models.box_denoiser import BoxDenoiser
 from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
-from recad_core.pipeline import RecadPipeline, parse_guidance
+from recad_core.options import Conditioning, Sampling, parse_guidance
+from recad_core.pipeline import RecadPipeline
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
 from recad_core.synth.generate import synth_model
@@ -85,8 +86,10 @@ def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
         for (name, p), q in zip(mine.state_dict().items(), theirs.state_dict().values()):
             assert torch.equal(p, q), name
     assert torch.equal(pipeline.retrieval.latents, again.retrieval.latents)
-    first = [dumps(g.model) for g in pipeline.generate(3, seed=2, steps=2) if g.model]
-    assert first == [dumps(g.model) for g in again.generate(3, seed=2, steps=2) if g.model]
+    fast = Sampling(steps=2)
+    first = [dumps(g.model) for g in pipeline.generate(3, seed=2, sampling=fast) if g.model]
+    assert first == [dumps(g.model) for g in again.generate(3, seed=2, sampling=fast) if g.model]
+    assert torch.equal(again.schedule.alphas_cumprod, pipeline.schedule.alphas_cumprod)
 
 
 def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path):
@@ -105,8 +108,8 @@ def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path
 
 
 def test_a_model_does_not_depend_on_the_batch_it_shares(pipeline):
-    together = pipeline.generate(4, seed=5, steps=2, batch_size=4)
-    alone = pipeline.generate(1, seed=5, steps=2, start=2)
+    together = pipeline.generate(4, seed=5, sampling=Sampling(steps=2, batch_size=4))
+    alone = pipeline.generate(1, seed=5, sampling=Sampling(steps=2), start=2)
     a, b = together[2], alone[0]
     assert a.reason == b.reason
     if a.model is not None:  # same model up to float rounding of a batched forward pass
@@ -116,16 +119,17 @@ def test_a_model_does_not_depend_on_the_batch_it_shares(pipeline):
 
 def test_sampling_with_everything_known_returns_the_known_values():
     known = torch.randn(2, 3, 6)
-    out = sample(lambda x, t: torch.zeros_like(x), known.shape, "pndm", 3,
-                 [torch.Generator().manual_seed(i) for i in range(2)], known, torch.ones(2, 3, 1, dtype=torch.bool))
+    out = sample(lambda x, t: torch.zeros_like(x), known.shape, [torch.Generator().manual_seed(i) for i in range(2)],
+                 kind="pndm", steps=3, schedule=train_scheduler(), known=known,
+                 known_mask=torch.ones(2, 3, 1, dtype=torch.bool))
     assert torch.equal(out, known)
 
 
 def test_samplers_refuse_unknown_kinds_and_zero_steps():
     with pytest.raises(ValueError, match="unknown sampler"):
-        make_sampler("euler", 10)
+        make_sampler("euler", 10, train_scheduler())
     with pytest.raises(ValueError, match="at least 1"):
-        make_sampler("pndm", 0)
+        make_sampler("pndm", 0, train_scheduler())
 
 
 def test_padding_copies_extrusions_and_keeps_every_one():
@@ -141,7 +145,7 @@ def test_padding_copies_extrusions_and_keeps_every_one():
 
 
 def test_guidance_text_parses_and_rejects_garbage():
-    assert parse_guidance("z:union, x:SUBTRACT") == [(Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)]
+    assert parse_guidance("z:union, x:SUBTRACT") == ((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT))
     for bad in ("", "z", "w:union", "z:intersect", "x:subtract"):
         with pytest.raises(ValidationError):
             parse_guidance(bad)
@@ -149,15 +153,15 @@ def test_guidance_text_parses_and_rejects_garbage():
 
 def test_asking_for_more_extrusions_than_the_model_holds_is_refused(pipeline):
     with pytest.raises(ValidationError, match="at most 4"):
-        pipeline.generate(1, guidance=parse_guidance(",".join(["z:union"] * 5)))
+        pipeline.generate(1, sampling=Sampling(guidance=parse_guidance(",".join(["z:union"] * 5))))
 
 
 def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pipeline):
     drawn = [pipeline._guidance_set(np.random.default_rng(i), exactly=2) for i in range(20)]
     assert {tuple(d) for d in drawn} == {((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)),
                                          ((Direction.Y, Op.UNION), (Direction.Y, Op.UNION))}
-    assert len(pipeline.generate(3, seed=2, steps=2, extrusions=2)) == 3
+    assert len(pipeline.generate(3, seed=2, sampling=Sampling(steps=2), conditioning=Conditioning(extrusions=2))) == 3
     with pytest.raises(ValidationError, match="exactly 3"):
-        pipeline.generate(1, extrusions=3)
+        pipeline.generate(1, conditioning=Conditioning(extrusions=3))
     with pytest.raises(ValidationError, match="1 to 4"):
-        pipeline.generate(1, extrusions=5)
+        pipeline.generate(1, conditioning=Conditioning(extrusions=5))

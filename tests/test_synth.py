@@ -23,7 +23,6 @@ from recad_core.curves import Circle
 from recad_core.dataset import compare_stats, dataset_stats, format_comparison
 from recad_core.dedup import QUANT_BITS, model_key
 from recad_core.errors import ValidationError
-from recad_core.mesh_export import mesh_bytes, read_back_problem
 from recad_core.model import CADModel, Extrusion, Normalization
 from recad_core.normalize import normalized_model
 from recad_core.sketch import Sketch
@@ -31,6 +30,7 @@ from recad_core.solid import build_solid, extrusion_solid, unit_cross_section
 from recad_core.synth import families as fam
 from recad_core.synth.generate import _split_names, synth_model, synthesize
 from recad_core.synth.patterns import PATTERNS
+from recad_core.validity import check_part
 
 from helpers import box, full_sketch, shoelace
 
@@ -296,9 +296,9 @@ def test_pattern_table() -> None:
 def test_generated_parts_are_valid_watertight_and_normalized(seed0_models) -> None:
     ops, axes = set(), set()
     for model in seed0_models[:60]:
-        solid = build_solid(model)
-        assert solid.valid, (model.id, solid.reason, solid.detail)
-        assert read_back_problem(mesh_bytes(solid.manifold, "stl"), "stl") is None, model.id
+        checked = check_part(model)
+        assert checked.valid, (model.id, checked.reason, checked.detail)
+        solid = checked.solid
         if "multi_region" not in model.provenance["families"]:
             assert _pieces(solid.manifold) == 1, model.id
         for ext in model.extrusions:

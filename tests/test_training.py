@@ -26,7 +26,7 @@ from recad_core.recad_json import save
 from recad_core.sketch import Sketch
 from recad_core.synth.generate import synthesize
 from recad_core.training import TrainingError
-from recad_core.training.cli import add_train_parser
+from recad_core.commands import train as train_command
 from recad_core.training.data import (RasterDataset, box_set_batches, guidance_histogram, load_training_data,
                                       raster_batches)
 from recad_core.training.stages import train_boxes, train_retrieval, train_sketches, train_vae
@@ -247,7 +247,7 @@ def test_retrieval_database_loads_without_pickle(data_dir: Path, vae_out: Path, 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="recad")
-    add_train_parser(p.add_subparsers(dest="command", required=True))
+    train_command.add_parser(p.add_subparsers(dest="command", required=True))
     return p
 
 
@@ -264,9 +264,9 @@ def test_cli_trains_a_stage(data_dir: Path, tmp_path: Path, capsys: pytest.Captu
 
 TORCHRUN_SCRIPT = """
 import argparse, sys
-from recad_core.training.cli import add_train_parser
+from recad_core.commands import train
 p = argparse.ArgumentParser(prog="recad")
-add_train_parser(p.add_subparsers(dest="command", required=True))
+train.add_parser(p.add_subparsers(dest="command", required=True))
 args = p.parse_args()
 sys.exit(args.run(args))
 """

@@ -44,12 +44,13 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from ..recad_json import write_atomic
-from . import DEFAULT_CHECKPOINT_EVERY, DEFAULT_LR, TrainingError
+from .. import defaults
+from ..fileio import write_atomic
+from ..hardware import DEVICES
+from . import TrainingError
 
 #: Checkpoints kept per stage (older ones are deleted once a newer one is written).
 KEEP_CHECKPOINTS = 2
-DEVICES = ("cpu", "cuda")
 
 Batch = dict[str, torch.Tensor]
 #: (model, this rank's slice of the batch on the CPU, generator) -> (loss, extra metrics).
@@ -64,10 +65,10 @@ class RunConfig:
     out_dir: Path
     steps: int
     batch_size: int
-    lr: float = DEFAULT_LR
-    seed: int = 0
-    device: str = "cpu"
-    checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY
+    lr: float = defaults.TRAIN_LR
+    seed: int = defaults.SEED
+    device: str = defaults.DEVICE
+    checkpoint_every: int = defaults.CHECKPOINT_EVERY
     progress: bool = True
 
     def checkpoint_dir(self) -> Path:

@@ -4,8 +4,11 @@ the retrieval database. The sketch denoiser and the database need the trained VA
 they live in its latent space.
 
 Every stage writes into one output directory: OUT/vae, OUT/box_denoiser, OUT/sketch_denoiser
-(diffusers save_pretrained: config JSON + safetensors) and OUT/retrieval; training stages
-also leave OUT/checkpoints/<stage>/ and OUT/logs/<stage>.jsonl (see `loop`). `network`
+(diffusers save_pretrained: config JSON + safetensors), OUT/scheduler (the noise schedule
+both denoisers train on: the one already there, else a new run's) and OUT/retrieval; once
+all of them are there, the stage that completed the set writes the index that makes OUT a
+pipeline folder (`pipeline.write_index`). Training stages also leave
+OUT/checkpoints/<stage>/ and OUT/logs/<stage>.jsonl (see `loop`). `network`
 overrides the constructor arguments of a stage's network (tests use tiny ones); the defaults
 are the models' own.
 
@@ -24,20 +27,40 @@ import numpy as np
 import torch
 from diffusers import AutoencoderKL
 
-from ..diffusion import ddpm_loss, train_scheduler
+from .. import defaults
+from ..diffusion import ddpm_loss, load_schedule, save_schedule, train_scheduler
 from ..models.box_denoiser import BoxDenoiser
 from ..models.sketch_denoiser import SketchDenoiser
 from ..models.sketch_vae import build_sketch_vae, encode_mean, vae_loss
+from ..pipeline import COMPONENTS, write_index
+from ..recad_json import read_json
 from ..retrieval import SketchRetrieval
-from . import (DEFAULT_BATCH, DEFAULT_CHECKPOINT_EVERY, DEFAULT_LR, DEFAULT_MAX_ENTRIES, DEFAULT_N_MAX,
-               DEFAULT_STEPS, TrainingError)
+from . import TrainingError
 from .data import RasterDataset, box_set_batches, guidance_histogram, load_training_data, raster_batches
 from .loop import RunConfig, process_rank, resolve_device, train
 
-DEFAULT_KL_WEIGHT = 1e-6
 #: Rasters per forward pass when encoding with the trained VAE (no gradients).
 ENCODE_BATCH = 512
-VAE_DIR, BOX_DIR, SKETCH_DIR, RETRIEVAL_DIR = "vae", "box_denoiser", "sketch_denoiser", "retrieval"
+VAE_DIR, BOX_DIR, SKETCH_DIR, RETRIEVAL_DIR, SCHEDULE_DIR = (COMPONENTS[k] for k in (
+    "vae", "box_denoiser", "sketch_denoiser", "retrieval", "scheduler"))
+
+
+def _schedule(out_dir: Path):
+    """The noise schedule of this output folder's denoisers: the saved one, else a new
+    run's (saved by `_finish` once a denoiser is trained, so the other trains on the same)."""
+    folder = out_dir / SCHEDULE_DIR
+    return load_schedule(folder) if folder.is_dir() else train_scheduler()
+
+
+def _finish(out_dir: Path, schedule=None) -> None:
+    """On the main process: save the schedule a denoiser trained on (when the folder has
+    none yet), then write the pipeline index once every component is in the folder."""
+    if process_rank()[0] != 0:
+        return
+    if schedule is not None and not (out_dir / SCHEDULE_DIR).is_dir():
+        save_schedule(schedule, out_dir / SCHEDULE_DIR)
+    if all((out_dir / folder).is_dir() for folder in COMPONENTS.values()):
+        write_index(out_dir, read_json(out_dir / BOX_DIR / "config.json")["n_max"])
 
 
 def _load_vae(out_dir: Path, device: torch.device) -> AutoencoderKL:
@@ -54,10 +77,10 @@ def _encode_all(vae: AutoencoderKL, rasters: RasterDataset, device: torch.device
     return torch.cat(chunks)
 
 
-def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = DEFAULT_STEPS["vae"],
-              batch_size: int = DEFAULT_BATCH["vae"], lr: float = DEFAULT_LR, seed: int = 0, device: str = "cpu",
-              n_max: int = DEFAULT_N_MAX, checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY,
-              kl_weight: float = DEFAULT_KL_WEIGHT, network: Mapping[str, Any] | None = None,
+def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = defaults.TRAIN_STEPS["vae"],
+              batch_size: int = defaults.TRAIN_BATCH["vae"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
+              n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
+              kl_weight: float = defaults.TRAIN_KL_WEIGHT, network: Mapping[str, Any] | None = None,
               progress: bool = True) -> dict:
     """The sketch VAE on the dataset's unique rasters (MSE + kl_weight * KL); saved to OUT/vae."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
@@ -69,17 +92,18 @@ def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = DEFAULT
     summary = train(RunConfig("vae", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
                     lambda: build_sketch_vae(**(network or {})), loss_fn, raster_batches(data, batch_size, seed),
                     lambda vae: vae.save_pretrained(out / VAE_DIR))
+    _finish(out)
     return {**summary, **data.counts(), "model": str(out / VAE_DIR)}
 
 
-def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = DEFAULT_STEPS["boxes"],
-                batch_size: int = DEFAULT_BATCH["boxes"], lr: float = DEFAULT_LR, seed: int = 0, device: str = "cpu",
-                n_max: int = DEFAULT_N_MAX, checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY,
+def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defaults.TRAIN_STEPS["boxes"],
+                batch_size: int = defaults.TRAIN_BATCH["boxes"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
+                n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                 network: Mapping[str, Any] | None = None, progress: bool = True) -> dict:
     """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5); the
     dataset's guidance histogram goes into its config. Saved to OUT/box_denoiser."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
-    histogram, scheduler = guidance_histogram(data.models), train_scheduler()
+    histogram, scheduler = guidance_histogram(data.models), _schedule(out)
 
     def loss_fn(model, batch, generator):
         guide = batch["guide"].to(dev)
@@ -89,12 +113,13 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = DEFAU
     summary = train(RunConfig("boxes", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
                     lambda: BoxDenoiser(n_max=n_max, guidance_histogram=histogram, **(network or {})), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / BOX_DIR))
+    _finish(out, scheduler)
     return {**summary, **data.counts(), "model": str(out / BOX_DIR)}
 
 
-def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = DEFAULT_STEPS["sketches"],
-                   batch_size: int = DEFAULT_BATCH["sketches"], lr: float = DEFAULT_LR, seed: int = 0,
-                   device: str = "cpu", n_max: int = DEFAULT_N_MAX, checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY,
+def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = defaults.TRAIN_STEPS["sketches"],
+                   batch_size: int = defaults.TRAIN_BATCH["sketches"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED,
+                   device: str = defaults.DEVICE, n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                    network: Mapping[str, Any] | None = None, progress: bool = True) -> dict:
     """Stage 2, the sketch denoiser: noise on the slots' VAE latents / latent_scale
     (B, n_max, 3, 4, 4) given the boxes E = E_c || E_g (B, n_max, 11). latent_scale, the std
@@ -103,7 +128,7 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = DE
     latents = _encode_all(_load_vae(out, dev), RasterDataset(data.rasters), dev)
     latent_scale = float(latents.std())
     latents = latents / latent_scale
-    scheduler = train_scheduler()
+    scheduler = _schedule(out)
 
     def loss_fn(model, batch, generator):
         boxes = torch.cat([batch["coords"], batch["guide"]], dim=-1).to(dev)
@@ -113,6 +138,7 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = DE
     summary = train(RunConfig("sketches", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
                     lambda: SketchDenoiser(latent_scale=latent_scale, **(network or {})), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / SKETCH_DIR))
+    _finish(out, scheduler)
     return {**summary, **data.counts(), "latent_scale": latent_scale, "model": str(out / SKETCH_DIR)}
 
 
@@ -126,8 +152,8 @@ def retrieval_choice(sketches: list, max_entries: int, seed: int) -> np.ndarray:
     return np.sort(order[:max_entries])
 
 
-def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = 0, device: str = "cpu",
-                    n_max: int = DEFAULT_N_MAX, max_entries: int = DEFAULT_MAX_ENTRIES) -> dict:
+def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = defaults.SEED, device: str = defaults.DEVICE,
+                    n_max: int = defaults.N_MAX, max_entries: int = defaults.RETRIEVAL_MAX_ENTRIES) -> dict:
     """The retrieval database: VAE posterior means of the training sketches, flattened to 48
     floats, in OUT/retrieval/latents.safetensors ("latents", float32 (M, 48)), and the same
     sketches' Sketch.to_dict() (vector profiles and frame) in OUT/retrieval/sketches.json.gz,
@@ -142,6 +168,7 @@ def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = 0,
     folder = out / RETRIEVAL_DIR
     if process_rank()[0] == 0:
         SketchRetrieval(latents, [data.sketches[i].to_dict() for i in chosen]).save(folder)
+    _finish(out)
     return {"stage": "retrieval", "entries": len(chosen),
             "with_profiles": sum(bool(data.sketches[i].profiles) for i in chosen),
             "seconds": time.perf_counter() - began, **data.counts(), "model": str(folder)}

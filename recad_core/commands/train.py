@@ -1,7 +1,8 @@
 """`recad train vae|boxes|sketches|retrieval`: the training stages from the command line.
+Their defaults are the recipe the bundled model was trained with (`defaults.TRAIN_*`).
 
 The same command runs as is under `torchrun --nproc_per_node=K -m recad_core train ...`
-(DDP; see `loop`). torch loads only when the command runs, so `recad --help` stays fast.
+(DDP; see `training.loop`). torch loads only when the command runs, so `recad --help` stays fast.
 Options a stage has no use for (--steps, --lr, ... for retrieval) are ignored.
 """
 
@@ -10,8 +11,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from . import (DEFAULT_BATCH, DEFAULT_CHECKPOINT_EVERY, DEFAULT_LR, DEFAULT_MAX_ENTRIES, DEFAULT_N_MAX,
-               DEFAULT_STEPS, STAGES)
+from .. import defaults
+from ..training import STAGES
+from ..hardware import DEVICES
 
 
 def _count(minimum: int) -> Callable[[str], int]:
@@ -41,7 +43,7 @@ def _per_stage(values: dict[str, int]) -> str:
     return ", ".join(f"{stage} {n}" for stage, n in values.items())
 
 
-def add_train_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentParser:
+def add_parser(commands: argparse._SubParsersAction) -> None:
     """Add `train` to a subparsers object; the parsed namespace's `run(args)` runs it."""
     p = commands.add_parser("train", help="train the sketch VAE, the two denoisers, or build the retrieval database",
                             description="Stages in order: vae, then boxes and sketches, then retrieval (sketches "
@@ -50,26 +52,26 @@ def add_train_parser(commands: argparse._SubParsersAction) -> argparse.ArgumentP
     p.add_argument("--data", required=True, metavar="DIR", help="a directory of *.recad.json files (recursive)")
     p.add_argument("--out", required=True, metavar="DIR", help="where models, checkpoints and logs go")
     p.add_argument("--steps", type=_count(1), metavar="N",
-                   help=f"optimizer steps (default per stage: {_per_stage(DEFAULT_STEPS)})")
+                   help=f"optimizer steps (default per stage: {_per_stage(defaults.TRAIN_STEPS)})")
     p.add_argument("--batch-size", type=_count(1), metavar="B",
-                   help=f"global batch size (default per stage: {_per_stage(DEFAULT_BATCH)})")
-    p.add_argument("--lr", type=_positive_float, default=DEFAULT_LR, metavar="LR",
-                   help=f"AdamW learning rate (default {DEFAULT_LR:g})")
-    p.add_argument("--seed", type=_count(0), default=0, metavar="S", help="seed (default 0); same seed, same weights")
-    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    p.add_argument("--n-max", type=_count(1), default=DEFAULT_N_MAX, metavar="K",
-                   help=f"extrusion slots per model (default {DEFAULT_N_MAX}); models with more are skipped")
-    p.add_argument("--checkpoint-every", type=_count(1), default=DEFAULT_CHECKPOINT_EVERY, metavar="K",
-                   help=f"steps between checkpoints (default {DEFAULT_CHECKPOINT_EVERY})")
-    p.add_argument("--max-entries", type=_count(1), default=DEFAULT_MAX_ENTRIES, metavar="M",
-                   help=f"retrieval: most sketches in the database (default {DEFAULT_MAX_ENTRIES})")
-    p.set_defaults(run=_cmd_train)
-    return p
+                   help=f"global batch size (default per stage: {_per_stage(defaults.TRAIN_BATCH)})")
+    p.add_argument("--lr", type=_positive_float, default=defaults.TRAIN_LR, metavar="LR",
+                   help=f"AdamW learning rate (default {defaults.TRAIN_LR:g})")
+    p.add_argument("--seed", type=_count(0), default=defaults.SEED, metavar="S",
+                   help=f"seed (default {defaults.SEED}); same seed, same weights")
+    p.add_argument("--device", choices=DEVICES, default=defaults.DEVICE)
+    p.add_argument("--n-max", type=_count(1), default=defaults.N_MAX, metavar="K",
+                   help=f"extrusion slots per model (default {defaults.N_MAX}); models with more are skipped")
+    p.add_argument("--checkpoint-every", type=_count(1), default=defaults.CHECKPOINT_EVERY, metavar="K",
+                   help=f"steps between checkpoints (default {defaults.CHECKPOINT_EVERY})")
+    p.add_argument("--max-entries", type=_count(1), default=defaults.RETRIEVAL_MAX_ENTRIES, metavar="M",
+                   help=f"retrieval: most sketches in the database (default {defaults.RETRIEVAL_MAX_ENTRIES})")
+    p.set_defaults(run=run)
 
 
-def _cmd_train(args: argparse.Namespace) -> int:
-    from . import stages  # lazy: torch and diffusers load here
-    from .loop import process_rank
+def run(args: argparse.Namespace) -> int:
+    from ..training import stages  # lazy: torch and diffusers load here
+    from ..training.loop import process_rank
 
     common = {"seed": args.seed, "device": args.device, "n_max": args.n_max}
     if args.stage == "retrieval":

@@ -1,0 +1,4 @@
+"""The batch runners behind the commands, side by side: `generate` (recad generate),
+`mesh` (recad mesh) and `interpolate` (recad interpolate). Each writes files atomically,
+counts what it could not make by the reason `validity.check_part` gives, and returns (and
+writes) a summary; none of them imports argparse."""

@@ -1,0 +1,81 @@
+"""`recad generate`: sample models with the learned pipeline into a folder (see
+`batch.generate` for the files, resume and summary)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .. import defaults
+from ..errors import RecadError, RecadFileError, ValidationError
+from ..mesh_export import FORMATS
+from ..options import Conditioning, Guidance, parse_guidance
+from .shared import add_model_options, add_sampling_options, load_pipeline, output_dir, positive_int, sampling_of
+
+
+def _guidance(text: str) -> Guidance:
+    try:
+        return parse_guidance(text)
+    except RecadError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    p = commands.add_parser("generate", help="sample new models with the learned pipeline")
+    p.add_argument("--count", type=positive_int, required=True, metavar="N", help="models to generate")
+    p.add_argument("--seed", type=int, default=defaults.SEED, metavar="S",
+                   help=f"seed (default {defaults.SEED}); same seed, same files")
+    p.add_argument("--out", required=True, metavar="DIR", help="where <n>.recad.json, <n>.<format> and summary.json go")
+    p.add_argument("--format", choices=(*FORMATS, "json"), default=defaults.MESH_FORMAT,
+                   help=f"mesh format ({defaults.MESH_FORMAT}), or json for the *.recad.json files alone")
+    add_sampling_options(p)
+    given = p.add_mutually_exclusive_group()
+    given.add_argument("--guidance", type=_guidance, metavar="D:OP,...",
+                       help="the extrusions' directions and ops, e.g. z:union,z:subtract,x:union")
+    given.add_argument("--boxes", metavar="FILE", help='JSON list of {"min", "max", "direction", "op"} boxes '
+                                                       "in your units: only the sketches are generated")
+    given.add_argument("--complete", metavar="FILE", help="a partial *.recad.json to add extrusions to")
+    given.add_argument("--extrusions", type=positive_int, metavar="K",
+                       help="only the number of extrusions (their kinds are drawn from training parts with K)")
+    p.add_argument("--resume", action="store_true", help="keep the models already in --out, make the rest")
+    add_model_options(p)
+    p.set_defaults(run=run)
+
+
+def read_boxes(path: str | Path) -> Conditioning:
+    """A JSON list of {"min", "max", "direction", "op"} boxes in the user's units -> the
+    normalized boxes and the normalization back to those units."""
+    from ..normalize import normalized_boxes
+    from ..recad_json import read_json
+
+    data = read_json(path, "boxes file ")
+    try:
+        boxes, normalization = normalized_boxes(data)
+        return Conditioning(boxes=tuple(boxes), normalization=normalization)
+    except ValidationError as exc:
+        raise RecadFileError(f"boxes file {path}: {exc}") from None
+
+
+def conditioning_of(args: argparse.Namespace) -> Conditioning:
+    if args.boxes:
+        return read_boxes(args.boxes)
+    if args.complete:
+        from ..recad_json import load
+
+        return Conditioning(complete=load(args.complete))
+    return Conditioning(extrusions=args.extrusions)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..batch.generate import format_summary, run_generate  # lazy: torch and diffusers
+
+    out = output_dir(args.out)
+    conditioning = conditioning_of(args)
+    sampling = sampling_of(args, guidance=args.guidance)
+    pipeline = load_pipeline(args)
+    summary = run_generate(pipeline, out, count=args.count, seed=args.seed, fmt=args.format, sampling=sampling,
+                           conditioning=conditioning, resume=args.resume, progress=True,
+                           info={"weights": args.weights or "bundled"})
+    sys.stdout.write(format_summary(summary))
+    return 0

@@ -1,0 +1,114 @@
+"""What several `recad` commands share: the user-error type, argparse value types, the
+model and sampling options with the values they build, and writing a --json result.
+
+Everything here stays light (no torch): it runs while the parser is built."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .. import defaults
+from ..dataset import iter_model_paths
+from ..errors import RecadError, RecadFileError
+from ..fileio import write_atomic
+from ..hardware import DEVICES
+from ..options import Mode, Sampler, Sampling
+from ..recad_json import SUFFIX
+
+#: The exit code of a user error (and of argparse's own).
+EXIT_USAGE = 2
+
+
+class UsageError(RecadError):
+    """A mistake in how the command was called; main prints it as one line."""
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def output_dir(path: str) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a directory")
+    return out
+
+
+def model_paths(path: str) -> list[Path]:
+    paths = list(iter_model_paths(path))
+    if not paths:
+        raise UsageError(f"no *{SUFFIX} files under {path}")
+    return paths
+
+
+def write_json(path: str | None, result: dict) -> None:
+    if path:
+        write_atomic(Path(path), json.dumps(result, indent=2) + "\n")
+        print(f"json: {path}")
+
+
+def add_json_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", metavar="OUT", help="also write the result as JSON here")
+
+
+# --- the learned pipeline ----------------------------------------------------------------
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--weights", metavar="DIR", help="a saved pipeline folder (default: the bundled model)")
+    p.add_argument("--device", choices=DEVICES, default=defaults.DEVICE,
+                   help=f"where the networks run ({defaults.DEVICE})")
+
+
+def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> None:
+    """--steps, --sampler, --mode and --batch-size; `prefix` starts their help (e.g. "--generate: ")."""
+    p.add_argument("--steps", type=positive_int, default=defaults.STEPS, metavar="K",
+                   help=f"{prefix}sampling steps ({defaults.STEPS})")
+    p.add_argument("--sampler", choices=[s.value for s in Sampler], default=defaults.SAMPLER,
+                   help=f"{prefix}the diffusers scheduler that samples ({defaults.SAMPLER})")
+    p.add_argument("--mode", choices=[m.value for m in Mode], default=defaults.MODE,
+                   help=f"{prefix}sketches from the nearest training sketch's curves, or the decoded raster's "
+                        f"contours ({defaults.MODE})")
+    p.add_argument("--batch-size", type=positive_int, default=defaults.BATCH_SIZE, metavar="B",
+                   help=f"{prefix}models per batch ({defaults.BATCH_SIZE})")
+
+
+def sampling_of(args: argparse.Namespace, **given) -> Sampling:
+    """The Sampling the parsed options describe (`given` overrides or adds fields, e.g. guidance)."""
+    fields = {"steps": args.steps, "sampler": args.sampler, "mode": args.mode, "batch_size": args.batch_size,
+              "device": args.device}
+    return Sampling(**{**fields, **given})
+
+
+def check_device(device: str) -> None:
+    """A --device cuda without CUDA is the caller's mistake, said before anything loads."""
+    if device != "cuda":
+        return
+    import torch
+
+    if not torch.cuda.is_available():
+        why = "torch is built without CUDA" if torch.version.cuda is None else "no CUDA device is visible"
+        raise UsageError(f"--device cuda: CUDA is not available ({why}); use --device cpu")
+
+
+def load_pipeline(args: argparse.Namespace):
+    """The pipeline --weights names (default: the bundled model) on --device."""
+    from ..pipeline import BUNDLED, RecadPipeline
+
+    check_device(args.device)
+    if args.weights is not None and not Path(args.weights).is_dir():
+        raise UsageError(f"--weights {args.weights}: no such directory")
+    try:
+        return RecadPipeline.from_pretrained(args.weights, device=args.device)
+    except RecadFileError as exc:
+        if args.weights is not None:
+            raise
+        raise UsageError(f"the bundled model is missing or incomplete in {BUNDLED} ({exc}); train it with "
+                         f"`bash scripts/train_bundled.sh`, or pass --weights DIR") from None

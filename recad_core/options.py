@@ -1,0 +1,182 @@
+"""Generation options as values: how to sample (`Sampling`) and what to condition on
+(`Conditioning`), each frozen, checked when made, and round-tripped through plain JSON
+(`to_dict` / `from_dict`) so a run can record them and a resumed run compare them.
+
+Light on purpose (no torch): the command line and the Blender preferences build these
+before the pipeline loads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from . import defaults
+from .boxes import Direction, ExtrusionBox, Op
+from .errors import ValidationError
+from .model import CADModel, Normalization
+from .recad_json import model_from_dict, model_to_dict
+
+#: The (direction, op) of each extrusion, e.g. ((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)).
+Guidance = tuple[tuple[Direction, Op], ...]
+
+
+class Sampler(str, Enum):
+    """The diffusers scheduler that runs the reverse process."""
+
+    PNDM = "pndm"
+    DDPM = "ddpm"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class Mode(str, Enum):
+    """Where a sampled sketch's curves come from: the nearest training sketch's vector loops
+    (retrieval), or the contours of the VAE-decoded raster (contour)."""
+
+    RETRIEVAL = "retrieval"
+    CONTOUR = "contour"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+def _enum(kind: type[Enum], value, what: str):
+    try:
+        return kind(value)
+    except ValueError:
+        raise ValidationError(f"unknown {what} {value!r}; choose one of {', '.join(k.value for k in kind)}") from None
+
+
+def _positive(value, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValidationError(f"{what} must be a positive integer, got {value!r}")
+    return value
+
+
+def parse_guidance(text: str) -> Guidance:
+    """'z:union,z:subtract,x:union' -> ((z, union), (z, subtract), (x, union))."""
+    out = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        try:
+            d, o = item.split(":")
+            out.append((Direction(d.strip().lower()), Op(o.strip().lower())))
+        except ValueError:
+            raise ValidationError(f"guidance item {item!r} is not direction:op (e.g. z:union)") from None
+    return _checked_guidance(out)
+
+
+def _checked_guidance(items) -> Guidance:
+    guidance = tuple((Direction(d), Op(o)) for d, o in items)
+    if not guidance:
+        raise ValidationError("guidance is empty")
+    if all(o is Op.SUBTRACT for _, o in guidance):
+        raise ValidationError("guidance needs at least one union")
+    return guidance
+
+
+def guidance_text(guidance: Guidance) -> str:
+    return ",".join(f"{d.value}:{o.value}" for d, o in guidance)
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How models are sampled. `guidance` fixes the number and kinds of the extrusions;
+    `device` is where the networks run (a pipeline is loaded there)."""
+
+    steps: int = defaults.STEPS
+    sampler: Sampler = Sampler(defaults.SAMPLER)
+    mode: Mode = Mode(defaults.MODE)
+    guidance: Guidance | None = None
+    batch_size: int = defaults.BATCH_SIZE
+    device: str = defaults.DEVICE
+
+    def __post_init__(self) -> None:
+        _positive(self.steps, "the number of sampling steps")
+        _positive(self.batch_size, "the batch size")
+        object.__setattr__(self, "sampler", _enum(Sampler, self.sampler, "sampler"))
+        object.__setattr__(self, "mode", _enum(Mode, self.mode, "sketch mode"))
+        if self.guidance is not None:
+            object.__setattr__(self, "guidance", _checked_guidance(self.guidance))
+        if not isinstance(self.device, str) or not self.device:
+            raise ValidationError(f"device must be a name like cpu or cuda, got {self.device!r}")
+
+    def to_dict(self) -> dict:
+        return {"steps": self.steps, "sampler": self.sampler.value, "mode": self.mode.value,
+                "guidance": guidance_text(self.guidance) if self.guidance else None,
+                "batch_size": self.batch_size, "device": self.device}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Sampling":
+        """The options `to_dict` wrote (keys it does not know are ignored, missing ones take
+        their defaults); bad values are a ValidationError."""
+        if not isinstance(data, dict):
+            raise ValidationError(f"sampling options must be an object, got {type(data).__name__}")
+        guidance = data.get("guidance")
+        if guidance is not None and not isinstance(guidance, str):
+            raise ValidationError(f"guidance must be text like z:union,x:subtract, got {guidance!r}")
+        return cls(steps=data.get("steps", defaults.STEPS), sampler=data.get("sampler", defaults.SAMPLER),
+                   mode=data.get("mode", defaults.MODE), guidance=parse_guidance(guidance) if guidance else None,
+                   batch_size=data.get("batch_size", defaults.BATCH_SIZE), device=data.get("device", defaults.DEVICE))
+
+
+@dataclass(frozen=True)
+class Conditioning:
+    """What the sampled models must contain: `boxes` (normalized, with the `normalization`
+    back to the user's units: only sketches are sampled), a partial model to `complete`
+    (its extrusions are kept and more are added, in its units), or only the number of
+    `extrusions`. At most one of the three; none is unconditional generation."""
+
+    boxes: tuple[ExtrusionBox, ...] | None = None
+    normalization: Normalization | None = None
+    complete: CADModel | None = None
+    extrusions: int | None = None
+
+    def __post_init__(self) -> None:
+        given = [name for name in ("boxes", "complete", "extrusions") if getattr(self, name) is not None]
+        if len(given) > 1:
+            raise ValidationError(f"condition on one of boxes, a partial model or a number of extrusions, "
+                                  f"not {' and '.join(given)}")
+        if self.boxes is not None:
+            boxes = tuple(self.boxes)
+            if not boxes:
+                raise ValidationError("no boxes given")
+            if not all(isinstance(b, ExtrusionBox) for b in boxes):
+                raise ValidationError("boxes must be ExtrusionBox values")
+            if boxes[0].op is not Op.UNION:
+                raise ValidationError("the first box must be a union: there is nothing to subtract from yet")
+            object.__setattr__(self, "boxes", boxes)
+        if self.extrusions is not None:
+            _positive(self.extrusions, "the number of extrusions")
+        if self.complete is not None:
+            if not isinstance(self.complete, CADModel):
+                raise ValidationError("the partial model must be a CADModel")
+            if self.normalization is None:  # a completion stays in the partial model's units
+                object.__setattr__(self, "normalization", self.complete.normalization)
+
+    @property
+    def denormalize(self) -> bool:
+        """Meshes go out in source units when there are user units to go back to."""
+        return self.normalization is not None
+
+    def to_dict(self) -> dict:
+        return {"boxes": [b.to_dict() for b in self.boxes] if self.boxes is not None else None,
+                "normalization": self.normalization.to_dict() if self.normalization is not None else None,
+                "complete": model_to_dict(self.complete) if self.complete is not None else None,
+                "extrusions": self.extrusions}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Conditioning":
+        """The conditioning `to_dict` wrote; bad values are a ValidationError."""
+        if not isinstance(data, dict):
+            raise ValidationError(f"conditioning must be an object, got {type(data).__name__}")
+        boxes, norm, complete = data.get("boxes"), data.get("normalization"), data.get("complete")
+        if boxes is not None and not isinstance(boxes, list):
+            raise ValidationError(f"boxes must be a list, got {type(boxes).__name__}")
+        if norm is not None and not isinstance(norm, dict):
+            raise ValidationError(f"normalization must be an object, got {type(norm).__name__}")
+        return cls(boxes=tuple(map(ExtrusionBox.from_dict, boxes)) if boxes is not None else None,
+                   normalization=Normalization(norm.get("scale"), norm.get("offset")) if norm is not None else None,
+                   complete=model_from_dict(complete) if complete is not None else None,
+                   extrusions=data.get("extrusions"))

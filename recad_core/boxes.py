@@ -9,13 +9,13 @@ right and v up, and extruding it along +direction never mirrors it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
 from .errors import ValidationError
+from .fields import finite_floats
 
 #: Coordinates of a normalized model lie in [-LIMIT, LIMIT]^3.
 LIMIT = 1.0
@@ -57,14 +57,9 @@ def frame_matrix(direction: Direction) -> np.ndarray:
 
 
 def _vec3(value, name: str) -> tuple[float, float, float]:
-    try:
-        vals = tuple(float(x) for x in value)
-    except (TypeError, ValueError):
-        raise ValidationError(f"box {name} must be 3 numbers, got {value!r}") from None
-    if len(vals) != 3:
-        raise ValidationError(f"box {name} must be 3 numbers, got {len(vals)}")
-    if not all(math.isfinite(x) for x in vals):
-        raise ValidationError(f"box {name} has a non-finite value: {vals}")
+    vals = finite_floats(value, 3)
+    if vals is None:
+        raise ValidationError(f"box {name} must be 3 finite numbers, got {value!r}")
     return vals
 
 

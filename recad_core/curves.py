@@ -14,6 +14,7 @@ from typing import Union
 import numpy as np
 
 from .errors import ValidationError
+from .fields import finite_float, finite_floats
 
 Point = tuple[float, float]
 
@@ -25,13 +26,10 @@ _MIN_SEGMENTS, _MAX_SEGMENTS = 8, 256
 
 
 def _pt(p, name: str) -> Point:
-    try:
-        x, y = (float(c) for c in p)
-    except (TypeError, ValueError):
-        raise ValidationError(f"{name} must be a 2D point, got {p!r}") from None
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValidationError(f"{name} is not finite: {p!r}")
-    return (x, y)
+    xy = finite_floats(p, 2)
+    if xy is None:
+        raise ValidationError(f"{name} must be a 2D point of finite numbers, got {p!r}")
+    return xy
 
 
 def _segments_for(radius: float, sweep: float) -> int:
@@ -139,12 +137,9 @@ class Circle:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _pt(self.center, "circle center"))
-        try:
-            r = float(self.radius)
-        except (TypeError, ValueError):
-            raise ValidationError(f"circle radius must be a number, got {self.radius!r}") from None
-        if not (math.isfinite(r) and r > 0):
-            raise ValidationError(f"circle radius must be positive, got {self.radius!r}")
+        r = finite_float(self.radius)
+        if r is None or r <= 0:
+            raise ValidationError(f"circle radius must be a positive number, got {self.radius!r}")
         object.__setattr__(self, "radius", r)
 
     def points(self) -> np.ndarray:
@@ -160,20 +155,23 @@ class Circle:
 Curve = Union[Line, Arc, Circle]
 
 
+_POINTS = {"line": 2, "arc": 3}
+
+
 def curve_from_dict(data: dict) -> Curve:
     if not isinstance(data, dict) or "type" not in data:
-        raise ValidationError(f"a curve must be an object with a type, got {data!r}")
+        raise ValidationError(f"a curve must be an object with a type, got {data!r:.80}")
     kind = data["type"]
-    try:
-        if kind == "line":
-            return Line(*data["points"])
-        if kind == "arc":
-            return Arc(*data["points"])
-        if kind == "circle":
-            return Circle(data["center"], data["radius"])
-    except (KeyError, TypeError) as exc:
-        raise ValidationError(f"malformed {kind} curve {data!r}: {exc}") from None
-    raise ValidationError(f"unknown curve type {kind!r} (expected line, arc or circle)")
+    if kind == "circle":
+        if not {"center", "radius"} <= data.keys():
+            raise ValidationError(f"a circle needs a center and a radius, got {data!r:.80}")
+        return Circle(data["center"], data["radius"])
+    if not isinstance(kind, str) or kind not in _POINTS:
+        raise ValidationError(f"unknown curve type {kind!r:.40} (expected line, arc or circle)")
+    points = data.get("points")
+    if not isinstance(points, list) or len(points) != _POINTS[kind]:
+        raise ValidationError(f"{kind} curve needs a list of {_POINTS[kind]} points, got {points!r:.80}")
+    return (Line if kind == "line" else Arc)(*points)
 
 
 @dataclass(frozen=True)

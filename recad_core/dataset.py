@@ -1,9 +1,10 @@
 """Datasets: a directory tree of `*.recad.json` files, and what such a set holds.
 
-Loading reports a malformed file and moves on, so one bad file in a large import never
-stops a run. The statistics are the ones that matter for learning this representation
-(how many extrusions, which ops and axes, how many loops, how complex the 32x32 sketches
-are), so an import or a generator's output can be checked against a reference set.
+Loading reports a file that cannot be read as a model and moves on, so one bad file in a
+large import never stops a run (a bug in RECAD itself still surfaces). The statistics are the
+ones that matter for learning this representation (how many extrusions, which ops and axes,
+how many loops, how complex the 32x32 sketches are, how many solids are one piece), so an
+import or a generator's output can be checked against a reference set.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from .errors import RecadFileError
 from .model import CADModel
 from .recad_json import SUFFIX, load
 from .sketch import Sketch
+from .solid import build_solid
 
 #: Face aspect bins (long side / short side): each bin holds values up to its upper edge.
 ASPECT_BINS = (("1", 1.0), ("1-2", 2.0), ("2-4", 4.0), ("4-8", 8.0), (">8", float("inf")))
@@ -44,11 +46,6 @@ def _load(path: Path) -> CADModel | RecadFileError:
         return load(path)
     except RecadFileError as exc:
         return exc
-    except Exception as exc:
-        # load means to raise only RecadFileError, but a validator that trips over some
-        # odd value (a huge circle radius divided by zero once) must not end a scan of a
-        # whole dataset: it is still this file's fault
-        return RecadFileError(f"{path}: {type(exc).__name__}: {exc}")
 
 
 def load_models(paths: Iterable[str | Path]) -> Iterator[tuple[Path, CADModel | RecadFileError]]:
@@ -91,11 +88,23 @@ def _face_aspect(box: ExtrusionBox) -> float:
     return max(du, dv) / min(du, dv)
 
 
+def _one_piece(model: CADModel) -> bool | None:
+    """Whether the model's solid is one connected piece; None when it does not build."""
+    solid = build_solid(model)
+    return len(solid.manifold.decompose()) == 1 if solid.valid else None
+
+
+def _piece_shares(pieces: Counter, key: str) -> dict:
+    solids = pieces[key, True] + pieces[key, False]
+    return {"solids": solids, "one_piece": pieces[key, True],
+            "share": pieces[key, True] / solids if solids else None}
+
+
 def dataset_stats(root: str | Path) -> dict:
     """Counts, shares and histograms over every readable model under `root` (JSON-ready)."""
     models, unreadable = 0, []
     per_model, ops, axes, loops_per_sketch = Counter(), Counter(), Counter(), Counter()
-    circles, aspects, complexity = Counter(), Counter(), Counter()
+    circles, aspects, complexity, pieces = Counter(), Counter(), Counter(), Counter()
     holed = 0
     for path, item in load_models(iter_model_paths(root)):
         if isinstance(item, RecadFileError):
@@ -103,6 +112,10 @@ def dataset_stats(root: str | Path) -> dict:
             continue
         models += 1
         per_model[len(item)] += 1
+        one = _one_piece(item)
+        if one is not None:  # counted once overall and once by extrusion count
+            pieces["all", one] += 1
+            pieces["multi" if len(item) > 1 else "single", one] += 1
         for ext in item.extrusions:
             ops[ext.box.op.value] += 1
             axes[ext.box.direction.value] += 1
@@ -135,6 +148,8 @@ def dataset_stats(root: str | Path) -> dict:
                            "share": circles["circle"] / known if known else None},
         "box_aspect": {label: aspects[label] for label, _ in ASPECT_BINS},
         "sketch_complexity": {label: complexity[label] for label, _ in COMPLEXITY_BINS},
+        "one_piece": {**_piece_shares(pieces, "all"), "not_built": models - pieces["all", True] - pieces["all", False],
+                      "multi_extrusion": _piece_shares(pieces, "multi")},
     }
 
 
@@ -153,13 +168,17 @@ def _table(title: str, counts: dict[str, int]) -> list[str]:
 
 def format_stats(stats: dict) -> str:
     """`dataset_stats` as a plain-text report of small tables."""
-    holes, circ = stats["sketches_with_holes"], stats["circular_loops"]
+    holes, circ, one = stats["sketches_with_holes"], stats["circular_loops"], stats["one_piece"]
+    multi = one["multi_extrusion"]
     lines = [f"dataset: {stats['root']}",
              f"models: {stats['models']} readable, {len(stats['unreadable'])} unreadable",
              f"extrusions (one sketch each): {stats['extrusions']}",
              f"sketches with holes: {holes['count']} ({_pct(holes['share'])})",
              f"circular loops: {circ['circle']} of {circ['circle'] + circ['other']} vector loops "
              f"({_pct(circ['share'])}); {circ['unknown']} contour-extracted loops unknown",
+             f"one-piece solids: {one['one_piece']} of {one['solids']} ({_pct(one['share'])}); "
+             f"multi-extrusion {multi['one_piece']} of {multi['solids']} ({_pct(multi['share'])}); "
+             f"{one['not_built']} models do not build",
              ""]
     lines += _table("extrusions per model", stats["extrusions_per_model"])
     lines += _table("ops", stats["ops"]["counts"])
@@ -198,6 +217,8 @@ def comparable_shares(stats: dict) -> dict[str, dict[str, float | None]]:
         "loops per sketch": _grouped(stats["loops_per_sketch"], LOOP_GROUPS),
         "sketches": {"with holes": stats["sketches_with_holes"]["share"]},
         "loops": {"circular": stats["circular_loops"]["share"]},
+        "one-piece solids": {"all": stats["one_piece"]["share"],
+                             "multi-ext.": stats["one_piece"]["multi_extrusion"]["share"]},
         "box face aspect": _shares(stats["box_aspect"]),
         "sketch vertices": _shares(stats["sketch_complexity"]),
     }

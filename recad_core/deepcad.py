@@ -30,7 +30,8 @@ import numpy as np
 from . import recad_json
 from .boxes import Direction, Op
 from .curves import Arc, Circle, Curve, Line, Loop, Profile, profiles_bounds
-from .errors import ImportSkip, ValidationError
+from .errors import FieldError, ImportSkip, RecadFileError, ValidationError
+from .fields import Field
 from .model import CADModel
 from .normalize import SourceExtrusion, normalized_model
 
@@ -43,16 +44,19 @@ _OPS = {"NewBodyFeatureOperation": Op.UNION, "JoinFeatureOperation": Op.UNION, "
 _EXTENTS = ("OneSideFeatureExtentType", "SymmetricFeatureExtentType", "TwoSidesFeatureExtentType")
 
 
-def _vec(d: dict, n: int = 3) -> np.ndarray:
-    return np.array([d["x"], d["y"], d["z"]][:n], dtype=np.float64)
+def _vec(d: Field, n: int = 3) -> np.ndarray:
+    return np.array([d[k].number() for k in "xyz"[:n]], dtype=np.float64)
 
 
 class _Plane:
     """An axis-aligned sketch plane: maps local (x, y) to RECAD (u, v) of its direction."""
 
-    def __init__(self, transform: dict) -> None:
+    def __init__(self, transform: Field) -> None:
         normal = _vec(transform["z_axis"])
-        normal = normal / np.linalg.norm(normal)
+        length = float(np.linalg.norm(normal))
+        if not (math.isfinite(length) and length > 0):
+            raise transform["z_axis"].error(f"the plane normal must be a non-zero vector, got {normal.tolist()}")
+        normal = normal / length
         axis = int(np.argmax(np.abs(normal)))
         if abs(normal[axis]) < AXIS_ALIGNED_DOT:
             raise ImportSkip("non-axis-aligned sketch plane", f"normal {normal.round(4).tolist()}")
@@ -66,27 +70,27 @@ class _Plane:
         self.linear = np.array([[x_axis[u], y_axis[u]], [x_axis[v], y_axis[v]]])
         self.shift = self.origin[[u, v]]
 
-    def uv(self, point: dict) -> tuple[float, float]:
-        p = self.linear @ np.array([point["x"], point["y"]]) + self.shift
+    def uv(self, local: np.ndarray) -> tuple[float, float]:
+        p = self.linear @ local + self.shift
         return (float(p[0]), float(p[1]))
 
 
-def _curve(c: dict, plane: _Plane) -> Curve | None:
+def _curve(c: Field, plane: _Plane) -> Curve | None:
     """One DeepCAD curve in world (u, v); None for a zero-length line."""
-    kind = c["type"]
+    kind = c["type"].text()
     if kind == "Line3D":
-        a, b = plane.uv(c["start_point"]), plane.uv(c["end_point"])
+        a, b = plane.uv(_vec(c["start_point"], 2)), plane.uv(_vec(c["end_point"], 2))
         return None if a == b else Line(a, b)
     if kind == "Circle3D":
-        return Circle(plane.uv(c["center_point"]), float(c["radius"]))
+        return Circle(plane.uv(_vec(c["center_point"], 2)), c["radius"].number())
     if kind == "Arc3D":
-        a, b = plane.uv(c["start_point"]), plane.uv(c["end_point"])
-        mid_angle = (c["start_angle"] + c["end_angle"]) / 2.0
-        ref = np.array([c["reference_vector"]["x"], c["reference_vector"]["y"]])
+        a, b = plane.uv(_vec(c["start_point"], 2)), plane.uv(_vec(c["end_point"], 2))
+        mid_angle = (c["start_angle"].number() + c["end_angle"].number()) / 2.0
         rot = np.array([[math.cos(mid_angle), -math.sin(mid_angle)], [math.sin(mid_angle), math.cos(mid_angle)]])
-        centre = np.array([c["center_point"]["x"], c["center_point"]["y"]])
-        m = centre + float(c["radius"]) * (rot @ ref)
-        mid = plane.uv({"x": m[0], "y": m[1]})
+        m = _vec(c["center_point"], 2) + c["radius"].number() * (rot @ _vec(c["reference_vector"], 2))
+        mid = plane.uv(m)
+        if not all(map(math.isfinite, mid)):
+            raise ValidationError(f"{c.path}: the arc's mid point is not finite")
         try:
             return Arc(a, mid, b)
         except ValidationError:  # a flat arc (radius far beyond its chord) is a line
@@ -129,12 +133,12 @@ def _chain(curves: list[Curve]) -> Loop:
     return Loop(tuple(chain))
 
 
-def _profile(entity: dict, plane: _Plane) -> Profile:
+def _profile(entity: Field, plane: _Plane) -> Profile:
     loops = []
     for loop in entity.get("loops", []):
         curves = [c for c in (_curve(raw, plane) for raw in loop["profile_curves"]) if c is not None]
         if curves:
-            loops.append((bool(loop.get("is_outer")), _chain(curves)))
+            loops.append((loop.get("is_outer", False).flag(), _chain(curves)))
     if not loops:
         raise ImportSkip("empty sketch profile")
 
@@ -148,26 +152,30 @@ def _profile(entity: dict, plane: _Plane) -> Profile:
     return Profile(outer, tuple(lp for _, lp in loops if lp is not outer))
 
 
-def _height_range(entity: dict, plane: _Plane) -> tuple[float, float]:
-    kind = entity["extent_type"]
+def _distance(extent: Field) -> float:
+    return extent["distance"]["value"].number()
+
+
+def _height_range(entity: Field, plane: _Plane) -> tuple[float, float]:
+    kind = entity["extent_type"].text()
     if kind not in _EXTENTS:
         raise ImportSkip("unsupported extent type", kind)
-    d1 = float(entity["extent_one"]["distance"]["value"])
+    d1 = _distance(entity["extent_one"])
     c, s = plane.offset, plane.sign
     if kind == "OneSideFeatureExtentType":
         ends = [c, c + s * d1]
     elif kind == "SymmetricFeatureExtentType":
         ends = [c - abs(d1), c + abs(d1)]
     else:
-        ends = [c, c + s * d1, c - s * float(entity["extent_two"]["distance"]["value"])]
+        ends = [c, c + s * d1, c - s * _distance(entity["extent_two"])]
     return min(ends), max(ends)
 
 
-def _extrusions_of(data: dict, item: dict) -> list[SourceExtrusion]:
-    entity = data["entities"][item["entity"]]
-    if entity.get("start_extent", {}).get("type") != "ProfilePlaneStartDefinition":
-        raise ImportSkip("unsupported start extent", str(entity.get("start_extent", {}).get("type")))
-    operation = entity["operation"]
+def _extrusions_of(entities: Field, entity: Field) -> list[SourceExtrusion]:
+    start = entity.get("start_extent", {}).get("type").value
+    if start != "ProfilePlaneStartDefinition":
+        raise ImportSkip("unsupported start extent", str(start))
+    operation = entity["operation"].text()
     if operation not in _OPS:
         name = operation.replace("FeatureOperation", "").lower()
         raise ImportSkip(f"unsupported operation: {name}")
@@ -175,38 +183,39 @@ def _extrusions_of(data: dict, item: dict) -> list[SourceExtrusion]:
     planes: dict[str, _Plane] = {}
     seen = set()
     for ref in entity["profiles"]:
-        key = (ref["sketch"], ref["profile"])
-        if key in seen:  # a few files list a profile twice
+        name, key = ref["sketch"].text(), ref["profile"].text()
+        if (name, key) in seen:  # a few files list a profile twice
             continue
-        seen.add(key)
-        sketch = data["entities"][ref["sketch"]]
-        plane = planes.setdefault(ref["sketch"], _Plane(sketch["transform"]))
-        by_sketch.setdefault(ref["sketch"], []).append(_profile(sketch["profiles"][ref["profile"]], plane))
+        seen.add((name, key))
+        sketch = entities[name]
+        if name not in planes:
+            planes[name] = _Plane(sketch["transform"])
+        by_sketch.setdefault(name, []).append(_profile(sketch["profiles"][key], planes[name]))
     return [SourceExtrusion(planes[k].direction, _OPS[operation], tuple(profs), _height_range(entity, planes[k]))
             for k, profs in by_sketch.items()]
 
 
-def import_model(data: dict, model_id: str = "", source_name: str = "") -> CADModel:
-    """One DeepCAD file's data as a CADModel; ImportSkip says why it cannot be one."""
-    try:
-        sequence = data["sequence"]
-        data["entities"], data["properties"]["bounding_box"]
-    except (KeyError, TypeError) as exc:
-        raise ImportSkip("malformed file", f"missing {exc}") from None
+def import_model(data, model_id: str = "", source_name: str = "") -> CADModel:
+    """One DeepCAD file's parsed JSON as a CADModel; ImportSkip says why it cannot be one
+    ("malformed file" with the field's path when a value is missing or of the wrong type)."""
+    root = Field(data)
     raws: list[SourceExtrusion] = []
     dropped = 0
     try:
-        for item in sequence:
-            if item.get("type") != "ExtrudeFeature":
+        stored_bounding_box(data)  # checked here so that the importer's box check can rely on it
+        entities = root["entities"]
+        for item in root["sequence"]:
+            if item.get("type").value != "ExtrudeFeature":
                 continue
-            if not data["entities"][item["entity"]].get("profiles"):
+            entity = entities[item["entity"].text()]
+            if not entity.get("profiles").value:
                 dropped += 1
                 continue
-            raws.extend(_extrusions_of(data, item))
+            raws.extend(_extrusions_of(entities, entity))
+    except FieldError as exc:
+        raise ImportSkip("malformed file", str(exc)) from None
     except ValidationError as exc:
         raise ImportSkip("invalid sketch geometry", str(exc)) from None
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ImportSkip("malformed file", f"{type(exc).__name__}: {exc}") from None
     if not raws:
         raise ImportSkip("no extrusion")
     if raws[0].op is not Op.UNION:
@@ -220,8 +229,9 @@ def import_model(data: dict, model_id: str = "", source_name: str = "") -> CADMo
         raise ImportSkip("degenerate extrusion", str(exc)) from None
 
 
-def stored_bounding_box(data: dict) -> tuple[np.ndarray, np.ndarray]:
-    bb = data["properties"]["bounding_box"]
+def stored_bounding_box(data) -> tuple[np.ndarray, np.ndarray]:
+    """The file's `properties.bounding_box` corners; FieldError when it has none."""
+    bb = Field(data)["properties"]["bounding_box"]
     return _vec(bb["min_point"]), _vec(bb["max_point"])
 
 
@@ -230,17 +240,25 @@ def _source_files(src: Path) -> list[Path]:
         return [src]
     if not src.is_dir():
         raise FileNotFoundError(f"{src}: no such file or directory")
-    return sorted(p for p in src.rglob("*.json") if not p.name.endswith(recad_json.SUFFIX))
+    return sorted(p for p in src.rglob("*.json") if p.is_file() and not p.name.endswith(recad_json.SUFFIX))
 
 
 def _split_lookup(split: Path | None) -> dict[str, str] | None:
+    """id -> split name from DeepCAD's `{"train": [ids], ...}`; RecadFileError when it is not that."""
     if split is None:
         return None
-    table = json.loads(Path(split).read_text())
-    return {entry: name for name, ids in table.items() for entry in ids}
+    table = recad_json.read_json(split, "split file ")
+    if not isinstance(table, dict):
+        raise RecadFileError(f"split file {split}: expected an object of id lists, like {{\"train\": [...]}}")
+    lookup = {}
+    for name, ids in table.items():
+        if not isinstance(ids, list) or not all(isinstance(i, str) for i in ids):
+            raise RecadFileError(f"split file {split}: {name!r} must be a list of id strings")
+        lookup.update(dict.fromkeys(ids, name))
+    return lookup
 
 
-def import_deepcad(src: Path, out: Path, split: Path | None = None, check_bbox: bool = True,
+def import_deepcad(src: Path, out: Path, split: Path | None = None, *, check_bbox: bool = True,
                    progress: bool = False) -> dict:
     """Import every DeepCAD JSON below src into out/<rel>/<id>.recad.json and write
     out/import_report.json (counts, skip reasons, and the bounding-box check)."""
@@ -261,8 +279,8 @@ def import_deepcad(src: Path, out: Path, split: Path | None = None, check_bbox: 
         rel = path.relative_to(src).with_suffix("") if path != src else Path(path.stem)
         try:
             try:
-                data = json.loads(path.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+                data = recad_json.read_json(path)
+            except RecadFileError as exc:
                 raise ImportSkip("unreadable file", str(exc)) from None
             subset = None
             if splits is not None:

@@ -9,6 +9,10 @@ class ValidationError(RecadError, ValueError):
     """A box, sketch or model breaks the representation's rules."""
 
 
+class FieldError(ValidationError):
+    """A value read from a file is missing or has the wrong type; the message names the field."""
+
+
 class RecadFileError(RecadError):
     """A `*.recad.json` (or other input) file cannot be read as what it claims to be."""
 

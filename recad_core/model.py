@@ -14,6 +14,7 @@ import numpy as np
 
 from .boxes import ExtrusionBox, Op
 from .errors import ValidationError
+from .fields import finite_float, finite_floats
 from .sketch import Sketch
 
 
@@ -23,17 +24,11 @@ class Normalization:
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        try:
-            s = float(self.scale)
-        except (TypeError, ValueError):
-            s = math.nan
-        if not (math.isfinite(s) and s > 0):
+        s = finite_float(self.scale)
+        if s is None or s <= 0:
             raise ValidationError(f"normalization scale must be positive, got {self.scale!r}")
-        try:
-            off = tuple(float(x) for x in self.offset)
-        except (TypeError, ValueError):
-            off = ()
-        if len(off) != 3 or not all(math.isfinite(x) for x in off):
+        off = finite_floats(self.offset, 3)
+        if off is None:
             raise ValidationError(f"normalization offset must be 3 finite numbers, got {self.offset!r}")
         object.__setattr__(self, "scale", s)
         object.__setattr__(self, "offset", off)
@@ -42,10 +37,11 @@ class Normalization:
     def fitting(cls, lo, hi) -> "Normalization":
         """The uniform map that centres the box lo..hi and sends its longest side onto [-1, 1]."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        half = float((hi - lo).max()) / 2.0
-        if not half > 0:
-            raise ValidationError(f"cannot normalize a degenerate extent {lo}..{hi}")
-        return cls(half, tuple((lo + hi) / 2.0))
+        with np.errstate(over="ignore"):  # an extent beyond the float range is refused below
+            half, centre = float((hi - lo).max()) / 2.0, tuple((lo + hi) / 2.0)
+        if not 0 < half < math.inf:
+            raise ValidationError(f"cannot normalize the extent {lo}..{hi}: it is degenerate or beyond the float range")
+        return cls(half, centre)
 
     def to_source(self, points: np.ndarray) -> np.ndarray:
         return np.asarray(points) * self.scale + np.asarray(self.offset)

@@ -18,6 +18,7 @@ from .boxes import Direction, ExtrusionBox, Op
 from .contours import polygon_profiles
 from .curves import Profile, profiles_bounds
 from .errors import ValidationError
+from .fields import finite_floats
 from .model import CADModel, Extrusion, Normalization
 from .sketch import Sketch
 
@@ -105,13 +106,15 @@ def normalized_boxes(boxes: list[dict]) -> tuple[list[ExtrusionBox], Normalizati
     for i, b in enumerate(boxes):
         if not isinstance(b, dict) or not {"min", "max", "direction", "op"} <= b.keys():
             raise ValidationError(f"box {i} must be an object with min, max, direction and op")
+        lo, hi = finite_floats(b["min"], 3), finite_floats(b["max"], 3)
+        if lo is None or hi is None:
+            raise ValidationError(f"box {i}: min and max must be 3 finite numbers, got {b['min']!r:.40} and {b['max']!r:.40}")
+        lo, hi = np.array(lo), np.array(hi)
         try:
-            lo, hi = np.asarray(b["min"], float), np.asarray(b["max"], float)
             direction, op = Direction(str(b["direction"]).lower()), Op(str(b["op"]).lower())
-        except (TypeError, ValueError):
-            raise ValidationError(f"box {i}: min/max must be 3 numbers, direction x|y|z, op union|subtract") from None
-        if lo.shape != (3,) or hi.shape != (3,) or not np.isfinite([lo, hi]).all():
-            raise ValidationError(f"box {i}: min and max must be 3 finite numbers")
+        except ValueError:
+            raise ValidationError(f"box {i}: direction must be x, y or z and op union or subtract, "
+                                  f"got {b['direction']!r:.20} and {b['op']!r:.20}") from None
         if (hi <= lo).any():
             raise ValidationError(f"box {i}: max must exceed min along every axis, got {lo.tolist()}..{hi.tolist()}")
         raw.append((lo, hi, direction, op))

@@ -8,6 +8,7 @@ raster is the square u in [j/N, (j+1)/N], v in [1-(i+1)/N, 1-i/N]. Row 0 is the 
 from __future__ import annotations
 
 import base64
+import sys
 import zlib
 
 import cv2
@@ -115,15 +116,22 @@ def encode(raster: np.ndarray) -> dict:
 
 
 def decode(data: dict) -> np.ndarray:
-    try:
-        shape = tuple(int(s) for s in data["shape"])
-        raw = zlib.decompress(base64.b64decode(data["bits"], validate=True))
-    except (KeyError, TypeError, ValueError, zlib.error) as exc:
-        raise ValidationError(f"raster text is malformed: {exc}") from None
-    if len(shape) != 2 or min(shape) <= 0:
-        raise ValidationError(f"raster shape must be two positive sizes, got {shape}")
+    """The raster of `encode`'s text; ValidationError for anything else. Inflating stops at
+    the size the shape needs, so a small file cannot unpack into gigabytes."""
+    if not isinstance(data, dict) or not {"shape", "bits"} <= data.keys():
+        raise ValidationError(f"raster text is malformed: expected an object with shape and bits, got {data!r:.60}")
+    shape = data["shape"]
+    if (not isinstance(shape, list) or len(shape) != 2
+            or not all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and s > 0 for s in shape)):
+        raise ValidationError(f"raster shape must be two positive sizes, got {shape!r:.60}")
     count = shape[0] * shape[1]
-    bits = np.unpackbits(np.frombuffer(raw, np.uint8))
-    if len(bits) < count or len(bits) - count >= 8:
-        raise ValidationError(f"raster data holds {len(bits)} bits, shape {shape} needs {count}")
-    return bits[:count].reshape(shape).astype(bool)
+    needed = (count + 7) // 8
+    try:
+        inflate = zlib.decompressobj()
+        raw = inflate.decompress(base64.b64decode(data["bits"], validate=True), min(needed + 1, sys.maxsize))
+    except (TypeError, ValueError, zlib.error) as exc:  # not text, not base64, not zlib
+        raise ValidationError(f"raster text is malformed: {exc}") from None
+    if len(raw) != needed or inflate.unconsumed_tail or not inflate.eof:
+        held = "more" if len(raw) > needed or inflate.unconsumed_tail else f"{8 * len(raw)}"
+        raise ValidationError(f"raster data holds {held} bits, shape {shape} needs {count}")
+    return np.unpackbits(np.frombuffer(raw, np.uint8))[:count].reshape(shape).astype(bool)

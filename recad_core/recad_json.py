@@ -51,10 +51,10 @@ def model_from_dict(data: dict) -> CADModel:
         raise ValidationError("\"extrusions\" must be a list")
     extrusions = []
     for i, e in enumerate(exts):
+        if not isinstance(e, dict) or not {"box", "sketch"} <= e.keys():
+            raise ValidationError(f"extrusion {i} must be an object with a box and a sketch")
         try:
             extrusions.append(Extrusion(ExtrusionBox.from_dict(e["box"]), Sketch.from_dict(e["sketch"])))
-        except (KeyError, TypeError) as exc:
-            raise ValidationError(f"extrusion {i}: missing or malformed {exc}") from None
         except ValidationError as exc:
             raise ValidationError(f"extrusion {i}: {exc}") from None
     norm = data.get("normalization", {})
@@ -102,6 +102,10 @@ def read_json(path: str | os.PathLike, what: str = ""):
     except FileNotFoundError:
         raise RecadFileError(f"{what}{path}: no such file") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RecadFileError(f"{what}{path}: not readable JSON ({exc})") from None
+    except RecursionError:
+        raise RecadFileError(f"{what}{path}: not readable JSON (nested too deeply)") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
         raise RecadFileError(f"{what}{path}: not readable JSON ({exc})") from None
 
 

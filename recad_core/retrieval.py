@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import gzip
 import json
+import zlib
 from pathlib import Path
 
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file
 from safetensors.torch import save as safetensors_bytes
 
@@ -24,12 +26,18 @@ LATENTS_FILE, SKETCHES_FILE = "latents.safetensors", "sketches.json.gz"
 
 
 class SketchRetrieval:
-    def __init__(self, latents: torch.Tensor, sketches: list[dict]) -> None:
+    def __init__(self, latents: torch.Tensor, sketches: list[dict], *, source: str = "retrieval database") -> None:
+        """`source` names where the sketches came from in the error about a malformed one."""
+        if not isinstance(sketches, list) or not all(isinstance(s, dict) for s in sketches):
+            raise ValidationError("retrieval sketches must be a list of sketch objects")
         if latents.ndim != 2 or latents.shape[0] != len(sketches) or not sketches:
             raise ValidationError(f"retrieval database needs M latents for M sketches, got "
                                   f"{tuple(latents.shape)} and {len(sketches)}")
+        if latents.is_complex() or not torch.isfinite(latents).all():
+            raise ValidationError("retrieval latents must be finite real numbers")
         self.latents = latents.float()
         self._entries = sketches
+        self._source = source
         self._cache: dict[int, Sketch] = {}
 
     def __len__(self) -> int:
@@ -40,8 +48,12 @@ class SketchRetrieval:
         return torch.cdist(latents.float().reshape(len(latents), -1), self.latents).argmin(dim=1)
 
     def sketch(self, index: int) -> Sketch:
+        """Entry `index` as a Sketch (parsed on first use); a malformed entry is a RecadFileError."""
         if index not in self._cache:
-            self._cache[index] = Sketch.from_dict(self._entries[index])
+            try:
+                self._cache[index] = Sketch.from_dict(self._entries[index])
+            except ValidationError as exc:
+                raise RecadFileError(f"{self._source}: sketch {index}: {exc}") from None
         return self._cache[index]
 
     def save(self, folder: str | Path) -> None:
@@ -53,16 +65,26 @@ class SketchRetrieval:
     @classmethod
     def load(cls, folder: str | Path) -> "SketchRetrieval":
         folder = Path(folder)
+        latents_path, sketches_path = folder / LATENTS_FILE, folder / SKETCHES_FILE
+        for path in (latents_path, sketches_path):
+            if not path.is_file():
+                raise RecadFileError(f"retrieval database incomplete: {path} is missing")
         try:
-            latents = load_file(str(folder / LATENTS_FILE))["latents"]
-            entries = json.loads(gzip.decompress((folder / SKETCHES_FILE).read_bytes()))
-        except FileNotFoundError as exc:
-            raise RecadFileError(f"retrieval database incomplete: {exc.filename} is missing") from None
-        except KeyError:
-            raise RecadFileError(f"{folder / LATENTS_FILE}: no tensor named 'latents'") from None
-        except Exception as exc:  # safetensors, gzip and json each raise their own kinds
-            raise RecadFileError(f"retrieval database in {folder} is corrupt: {type(exc).__name__}: {exc}") from None
+            tensors = load_file(str(latents_path))
+        except (SafetensorError, OSError) as exc:
+            raise RecadFileError(f"{latents_path}: not a readable safetensors file ({exc})") from None
+        if "latents" not in tensors:
+            raise RecadFileError(f"{latents_path}: no tensor named 'latents'")
         try:
-            return cls(latents, entries)
+            entries = json.loads(gzip.decompress(sketches_path.read_bytes()))
+        except (OSError, EOFError, zlib.error) as exc:  # BadGzipFile is an OSError
+            raise RecadFileError(f"{sketches_path}: not a readable gzip file ({exc})") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise RecadFileError(f"{sketches_path}: not readable JSON ({exc})") from None
+        except RecursionError:
+            raise RecadFileError(f"{sketches_path}: not readable JSON (nested too deeply)") from None
+        latents = tensors["latents"]
+        try:
+            return cls(latents, entries, source=str(sketches_path))
         except ValidationError as exc:
             raise RecadFileError(f"retrieval database in {folder}: {exc}") from None

@@ -9,7 +9,6 @@ sketches that come from a raster have the unit square as frame.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,6 +16,7 @@ import numpy as np
 from . import raster as rasters
 from .curves import Profile
 from .errors import ValidationError
+from .fields import finite_floats
 
 #: The sketch resolution the learned model works at (the paper's 32x32).
 MODEL_RESOLUTION = 32
@@ -62,12 +62,10 @@ class Sketch:
         if self.raster_hi is not None:
             object.__setattr__(self, "raster_hi", _check_raster(self.raster_hi, "high-resolution raster"))
         object.__setattr__(self, "profiles", tuple(self.profiles))
-        try:
-            w, h = (float(x) for x in self.frame)
-        except (TypeError, ValueError):
-            raise ValidationError(f"sketch frame must be two positive sizes, got {self.frame!r}") from None
-        if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
-            raise ValidationError(f"sketch frame must be two positive sizes, got {self.frame}")
+        frame = finite_floats(self.frame, 2)
+        if frame is None or min(frame) <= 0:
+            raise ValidationError(f"sketch frame must be two positive sizes, got {self.frame!r}")
+        w, h = frame
         object.__setattr__(self, "frame", (w, h))
         if self.profiles:
             # every loop, holes too: a stray hole would be filled in (even-odd) outside the frame

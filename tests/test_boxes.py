@@ -79,12 +79,15 @@ def test_box_at_the_range_limit_with_rounding_slack_is_accepted():
     ((-1.1, 0, 0), (1, 1, 1), ["normalized range"]),
     ((0, 0, 0), (1, 1, 1 + 10 * RANGE_TOLERANCE), ["normalized range"]),
     ((0, 0, 0), (1, 1, 3.0), ["normalized range"]),
-    ((math.nan, 0, 0), (1, 1, 1), ["non-finite", "min"]),
-    ((0, 0, 0), (1, math.inf, 1), ["non-finite", "max"]),
-    ((0, 0), (1, 1, 1), ["min", "3 numbers"]),
-    ((0, 0, 0), (1, 1, 1, 1), ["max", "3 numbers"]),
-    (None, (1, 1, 1), ["min", "3 numbers"]),
-    ((0, "a", 0), (1, 1, 1), ["min", "3 numbers"]),
+    ((math.nan, 0, 0), (1, 1, 1), ["min", "3 finite numbers"]),
+    ((0, 0, 0), (1, math.inf, 1), ["max", "3 finite numbers"]),
+    ((0, 0), (1, 1, 1), ["min", "3 finite numbers"]),
+    ((0, 0, 0), (1, 1, 1, 1), ["max", "3 finite numbers"]),
+    (None, (1, 1, 1), ["min", "3 finite numbers"]),
+    ((0, "a", 0), (1, 1, 1), ["min", "3 finite numbers"]),
+    ((10 ** 400, 0, 0), (1, 1, 1), ["min", "3 finite numbers"]),
+    ("123", (1, 1, 1), ["min", "3 finite numbers"]),
+    ((0, 0, 0), (1, True, 1), ["max", "3 finite numbers"]),
 ])
 def test_bad_box_numbers_raise_validation_error(lo, hi, words):
     with pytest.raises(ValidationError) as info:

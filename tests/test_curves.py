@@ -245,10 +245,13 @@ def test_curve_dict_round_trip(curve):
     ({"type": "spline", "points": []}, "unknown curve type"),
     ({"points": [[0, 0], [1, 1]]}, "must be an object with a type"),
     ("line", "must be an object with a type"),
-    ({"type": "line", "points": [[0, 0]]}, "malformed line"),
-    ({"type": "arc", "points": [[0, 0], [1, 1]]}, "malformed arc"),
-    ({"type": "circle", "center": [0, 0]}, "malformed circle"),
-    ({"type": "line", "points": 5}, "malformed line"),
+    ({"type": "line", "points": [[0, 0]]}, "line curve needs a list of 2 points"),
+    ({"type": "arc", "points": [[0, 0], [1, 1]]}, "arc curve needs a list of 3 points"),
+    ({"type": "circle", "center": [0, 0]}, "a circle needs a center and a radius"),
+    ({"type": "line", "points": 5}, "line curve needs a list of 2 points"),
+    ({"type": "line", "points": [[0, 0], "ab"]}, "line end must be a 2D point"),
+    ({"type": "circle", "center": [0, 0], "radius": 10 ** 400}, "radius must be a positive number"),
+    ({"type": ["line"], "points": []}, "unknown curve type"),
 ])
 def test_bad_curve_dicts_raise(data, words):
     with pytest.raises(ValidationError, match=words):

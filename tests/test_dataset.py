@@ -11,7 +11,7 @@ import pytest
 from recad_core import CADModel, Extrusion, ExtrusionBox, RecadFileError, Sketch
 from recad_core import dataset
 from recad_core.curves import Circle, Line, Loop, Profile
-from recad_core.dataset import dataset_stats, format_stats, iter_model_paths, load_models
+from recad_core.dataset import compare_stats, dataset_stats, format_stats, iter_model_paths, load_models
 from recad_core.recad_json import model_to_dict, save
 
 
@@ -88,19 +88,13 @@ def test_load_models_reports_malformed_files_and_goes_on(tiny: Path) -> None:
     assert [m.id for m in models] == ["a", "b", "c"]
 
 
-def test_load_models_turns_any_failure_of_one_file_into_its_error(tiny: Path, monkeypatch) -> None:
-    real_load = dataset.load
-
+def test_a_bug_in_the_loader_surfaces_instead_of_counting_the_file_unreadable(tiny: Path, monkeypatch) -> None:
     def load(path):
-        if path.name == "a.recad.json":
-            raise ZeroDivisionError("float division by zero")
-        return real_load(path)
+        raise ZeroDivisionError("float division by zero")
 
     monkeypatch.setattr(dataset, "load", load)
-    results = dict(load_models(iter_model_paths(tiny)))
-    error = results[tiny / "a.recad.json"]
-    assert isinstance(error, RecadFileError) and "a.recad.json: ZeroDivisionError" in str(error)
-    assert isinstance(results[tiny / "sub" / "b.recad.json"], CADModel)
+    with pytest.raises(ZeroDivisionError):
+        list(load_models(iter_model_paths(tiny)))
 
 
 def test_stats_on_a_tiny_dataset_gives_exact_counts(tiny: Path) -> None:
@@ -146,6 +140,38 @@ def test_box_aspect_bins(tmp_path: Path, hi: tuple[float, float, float], label: 
     write(tmp_path / "m.recad.json", Extrusion(box((-1, -1, -1), hi), full_raster()))
     aspects = dataset_stats(tmp_path)["box_aspect"]
     assert {k: v for k, v in aspects.items() if v} == {label: 1}
+
+
+@pytest.fixture
+def pieces(tmp_path: Path) -> Path:
+    """One cube; two overlapping boxes (one piece); two boxes apart (two pieces); a cube cut
+    away whole (does not build)."""
+    write(tmp_path / "cube.recad.json", Extrusion(CUBE, full_raster()))
+    write(tmp_path / "overlap.recad.json", Extrusion(box((-1, -1, -1), (0.2, 1, 1)), full_raster()),
+          Extrusion(box((-0.2, -1, -1), (1, 1, 1)), full_raster()))
+    write(tmp_path / "apart.recad.json", Extrusion(box((-1, -1, -1), (-0.2, 1, 1)), full_raster()),
+          Extrusion(box((0.2, -1, -1), (1, 1, 1)), full_raster()))
+    write(tmp_path / "gone.recad.json", Extrusion(CUBE, full_raster()),
+          Extrusion(box((-1, -1, -1), (1, 1, 1), "z", "subtract"), full_raster()))
+    return tmp_path
+
+
+def test_one_piece_share_counts_connected_solids_overall_and_for_multi_extrusion_models(pieces: Path) -> None:
+    stats = dataset_stats(pieces)
+    assert stats["one_piece"] == {"solids": 3, "one_piece": 2, "share": 2 / 3, "not_built": 1,
+                                  "multi_extrusion": {"solids": 2, "one_piece": 1, "share": 0.5}}
+    assert "one-piece solids: 2 of 3 (66.7%); multi-extrusion 1 of 2 (50.0%); 1 models do not build" \
+        in format_stats(stats)
+
+
+def test_comparison_sets_the_one_piece_shares_beside_each_other(pieces: Path, tmp_path_factory) -> None:
+    single = tmp_path_factory.mktemp("single")
+    write(single / "cube.recad.json", Extrusion(CUBE, full_raster()))
+    rows = {(r["quantity"], r["bin"]): r for r in compare_stats(dataset_stats(pieces), dataset_stats(single))["rows"]}
+    assert rows["one-piece solids", "all"]["reference"] == 2 / 3
+    assert rows["one-piece solids", "all"]["difference"] == pytest.approx(1 / 3)
+    assert rows["one-piece solids", "multi-ext."]["other"] is None
+    assert rows["one-piece solids", "multi-ext."]["difference"] is None
 
 
 def test_format_stats_is_a_readable_report(tiny: Path) -> None:

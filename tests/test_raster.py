@@ -70,8 +70,13 @@ def _bits(raw: bytes) -> str:
     (None, "malformed"),
     ({"shape": [32, 32], "bits": "@@not base64@@"}, "malformed"),
     ({"shape": [32, 32], "bits": base64.b64encode(b"not zlib").decode()}, "malformed"),
-    ({"shape": ["a", 32], "bits": _bits(bytes(128))}, "malformed"),
-    ({"shape": 32, "bits": _bits(bytes(128))}, "malformed"),
+    ({"shape": ["a", 32], "bits": _bits(bytes(128))}, "two positive sizes"),
+    ({"shape": 32, "bits": _bits(bytes(128))}, "two positive sizes"),
+    ({"shape": [32.0, 32], "bits": _bits(bytes(128))}, "two positive sizes"),
+    ({"shape": [True, 32], "bits": _bits(bytes(4))}, "two positive sizes"),
+    ({"shape": [32, 32], "bits": 7}, "malformed"),
+    ({"shape": [10 ** 9, 10 ** 9], "bits": _bits(bytes(128))}, "needs 1000000000000000000"),
+    ({"shape": [10 ** 300, 32], "bits": _bits(bytes(128))}, "holds 1024 bits"),
     ({"shape": [32, 32], "bits": _bits(bytes(127))}, "needs 1024"),
     ({"shape": [32, 32], "bits": _bits(bytes(129))}, "needs 1024"),
     ({"shape": [32], "bits": _bits(bytes(4))}, "two positive sizes"),
@@ -82,6 +87,12 @@ def _bits(raw: bytes) -> str:
 def test_malformed_raster_text_raises(data, words):
     with pytest.raises(ValidationError, match=words):
         rasters.decode(data)
+
+
+def test_raster_text_that_inflates_far_past_its_shape_is_refused_without_unpacking_it():
+    bomb = {"shape": [32, 32], "bits": _bits(bytes(10_000_000))}  # 10 MB of zeros, 10 KB packed
+    with pytest.raises(ValidationError, match="holds more bits"):
+        rasters.decode(bomb)
 
 
 # --- pixel convention --------------------------------------------------------------------

@@ -157,7 +157,7 @@ BAD_FILES = {
     "no extrusions": (_set(["extrusions"], []), "at least one extrusion"),
     "box missing min": (_delete(["extrusions", 0, "box", "min"]), "extrusion 0: box is missing ['min']"),
     "box missing op": (_delete(["extrusions", 1, "box", "op"]), "extrusion 1: box is missing ['op']"),
-    "no box": (_delete(["extrusions", 0, "box"]), "extrusion 0: missing or malformed"),
+    "no box": (_delete(["extrusions", 0, "box"]), "extrusion 0 must be an object with a box and a sketch"),
     "inverted box": (_set(["extrusions", 0, "box", "max"], [-2, 0, 0]), "extrusion 0: box"),
     "bad direction": (_set(["extrusions", 0, "box", "direction"], "w"), "direction must be x, y or z"),
     "bad raster bits": (_set(["extrusions", 0, "sketch", "raster", "bits"], "!!!!"), "raster text is malformed"),
@@ -181,6 +181,14 @@ BAD_FILES = {
     "provenance list": (_set(["provenance"], []), '"provenance" must be an object'),
     "extrusion not object": (_set(["extrusions", 0], "box"), "extrusion 0"),
     "sketch not object": (_set(["extrusions", 0, "sketch"], [1]), "extrusion 0: a sketch must be an object"),
+    "nested too deeply": (lambda: '{"format": "recad", "id": ' + "[" * 100_000 + "]" * 100_000 + "}",
+                          "nested too deeply"),
+    "integer of 5000 digits": (lambda: '{"format": "recad", "version": ' + "9" * 5000 + "}", "digits"),
+    "NaN in a box": (_set(["extrusions", 0, "box", "min"], [float("nan"), 0, 0]), "box min must be 3 finite numbers"),
+    "scale too large for a float": (_set(["normalization", "scale"], 10 ** 400), "normalization scale"),
+    "point of text": (_set(["extrusions", 0, "sketch", "profiles", 0, "outer", 0, "points", 0], "ab"), "2D point"),
+    "raster shape infinite": (_set(["extrusions", 1, "sketch", "raster", "shape"], [float("inf"), 32]),
+                              "raster shape must be two positive sizes"),
 }
 
 

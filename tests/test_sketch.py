@@ -223,6 +223,11 @@ def test_degenerate_extent_cannot_be_normalized():
         Normalization.fitting((1, 1, 1), (1, 1, 1))
 
 
+def test_extent_beyond_the_float_range_cannot_be_normalized():
+    with pytest.raises(ValidationError, match="float range"):
+        Normalization.fitting((-1e308, 0, 0), (1e308, 1, 1))
+
+
 def test_holes_leaving_the_frame_raise():
     stray = Profile(rect_loop(0, 0, 1, 1), (Loop((Circle((0.0, 0.5), 0.1),)),))
     with pytest.raises(ValidationError, match="leave their frame"):

@@ -56,13 +56,10 @@ class Field:
     def error(self, message: str) -> FieldError:
         return FieldError(f"{self.path or 'the file'}: {message}")
 
-    def _expect(self, kind: type, name: str):
+    def _expect(self, kind: type | tuple[type, ...], name: str):
         if not isinstance(self.value, kind) or isinstance(self.value, bool) and kind is not bool:
             raise self.error(f"expected {name}, got {_kind(self.value)} {_shown(self.value)}")
         return self.value
-
-    def has(self, key: str) -> bool:
-        return key in self._expect(dict, "an object")
 
     def __getitem__(self, key: str) -> "Field":
         """A required member of this object."""
@@ -75,14 +72,9 @@ class Field:
         """An optional member (the default, at its own path, when absent)."""
         return Field(self._expect(dict, "an object").get(key, default), self._child(key))
 
-    def items(self) -> Iterator[tuple[str, "Field"]]:
-        return ((k, Field(v, self._child(k))) for k, v in self._expect(dict, "an object").items())
-
     def __iter__(self) -> Iterator["Field"]:
+        """The elements of this list."""
         return (Field(v, self._child(i)) for i, v in enumerate(self._expect(list, "a list")))
-
-    def __len__(self) -> int:
-        return len(self._expect((list, dict), "a list or an object"))
 
     def text(self) -> str:
         return self._expect(str, "a string")

@@ -14,7 +14,7 @@ from recad_core import recad_json
 from recad_core.boxes import Direction, Op
 from recad_core.curves import Arc, Circle, Line
 from recad_core.deepcad import import_deepcad, import_model
-from recad_core.errors import ImportSkip
+from recad_core.errors import ImportSkip, RecadFileError
 from recad_core.solid import build_solid
 
 SAMPLES = Path(__file__).resolve().parents[2] / "shared" / "data" / "deepcad_samples"
@@ -153,6 +153,99 @@ def test_unrepresentable_models_are_skipped_with_a_reason(data, reason):
     with pytest.raises(ImportSkip) as info:
         import_model(data)
     assert info.value.reason == reason
+
+
+def _good():
+    return _file({"S": (_transform(), {"P": [_rect_loop(0, 0, 1, 1), _circle_loop(0.5, 0.5, 0.2, False)]})},
+                 [_extrude([("S", "P")])])
+
+
+def _with(path: str, value=None, drop: bool = False) -> dict:
+    """The good file with one field (a dotted path; numbers index lists) set or dropped."""
+    data = _good()
+    *head, last = [int(k) if k.isdigit() else k for k in path.split(".")]
+    node = data
+    for key in head:
+        node = node[key]
+    if drop:
+        del node[last]
+    else:
+        node[last] = value
+    return data
+
+
+@pytest.mark.parametrize("path, value, drop, words", [
+    ("sequence", None, True, "the file: missing 'sequence'"),
+    ("sequence", {"a": 1}, False, "sequence: expected a list, got an object"),
+    ("sequence.1", 7, False, "sequence[1]: expected an object, got a number 7"),
+    ("sequence.1.entity", ["E0"], False, "sequence[1].entity: expected a string"),
+    ("sequence.1.entity", "E9", False, "entities: missing 'E9'"),
+    ("entities.E0.operation", 3, False, "entities.E0.operation: expected a string, got a number 3"),
+    ("entities.E0.profiles.0.profile", "Q", False, "entities.S.profiles: missing 'Q'"),
+    ("entities.E0.extent_one.distance.value", float("nan"), False,
+     "entities.E0.extent_one.distance.value: expected a finite number, got nan"),
+    ("entities.E0.extent_one.distance.value", 10 ** 400, False, "extent_one.distance.value: expected a finite number"),
+    ("entities.E0.extent_one", None, True, "entities.E0: missing 'extent_one'"),
+    ("entities.E0.start_extent", [], False, "entities.E0.start_extent: expected an object, got a list"),
+    ("entities.S.transform.z_axis.z", 0.0, False, "entities.S.transform.z_axis: the plane normal must be a non-zero"),
+    ("entities.S.transform.origin.y", "0", False, "entities.S.transform.origin.y: expected a number, got a string"),
+    ("entities.S.transform.x_axis.x", True, False, "x_axis.x: expected a number, got true/false"),
+    ("entities.S.profiles.P.loops.0.profile_curves.2", "L", False, "loops[0].profile_curves[2]: expected an object"),
+    ("entities.S.profiles.P.loops.0.profile_curves.0.type", None, True, "profile_curves[0]: missing 'type'"),
+    ("entities.S.profiles.P.loops.0.profile_curves.1.end_point.x", None, False, "end_point.x: expected a number, got null"),
+    ("entities.S.profiles.P.loops.1.profile_curves.0.radius", {}, False, "profile_curves[0].radius: expected a number"),
+    ("entities.S.profiles.P.loops.1.is_outer", "no", False, "loops[1].is_outer: expected true or false"),
+    ("properties.bounding_box.max_point.z", None, True, "properties.bounding_box.max_point: missing 'z'"),
+    ("properties", [], False, "properties: expected an object, got a list"),
+])
+def test_malformed_fields_are_skipped_with_a_reason_naming_the_field(path, value, drop, words):
+    with pytest.raises(ImportSkip) as info:
+        import_model(_with(path, value, drop))
+    assert info.value.reason == "malformed file"
+    assert words in info.value.detail
+
+
+@pytest.mark.parametrize("data", [None, [], "text", 7, {"entities": [], "sequence": [], "properties": {}}])
+def test_a_file_that_is_not_an_object_of_the_right_parts_is_malformed(data):
+    with pytest.raises(ImportSkip, match="malformed file"):
+        import_model(data)
+
+
+def test_bad_values_of_the_right_type_are_invalid_geometry_with_the_reason():
+    with pytest.raises(ImportSkip) as info:
+        import_model(_with("entities.S.profiles.P.loops.1.profile_curves.0.radius", -0.2))
+    assert (info.value.reason, "radius must be a positive number" in info.value.detail) == ("invalid sketch geometry", True)
+
+
+def test_a_folder_import_skips_bad_files_naming_file_and_field_and_imports_the_rest(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    for name, data in (("a", _good()), ("b", _with("sequence.1.entity", 5)), ("c", _good()),
+                       ("d", _with("entities.E0.extent_one.distance.value", float("inf")))):
+        (src / f"{name}.json").write_text(json.dumps(data))
+    (src / "e.json").write_text("[" * 100_000 + "]" * 100_000)
+    (src / "f.json").write_bytes(b"\xff\xfe garbage \x00")
+    report = import_deepcad(src, tmp_path / "out")
+    assert (report["total"], report["imported"]) == (6, 2)
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.recad.json")) == ["a.recad.json", "c.recad.json"]
+    skipped = {e["file"]: (e["reason"], e["detail"]) for e in report["skipped_files"]}
+    assert skipped["b"] == ("malformed file", "sequence[1].entity: expected a string, got a number 5")
+    assert skipped["d"][0] == "malformed file" and "extent_one.distance.value" in skipped["d"][1]
+    assert skipped["e"][0] == "unreadable file" and "nested too deeply" in skipped["e"][1]
+    assert skipped["f"][0] == "unreadable file" and "f.json" in skipped["f"][1]
+
+
+@pytest.mark.parametrize("table, words", [
+    ("[1, 2]", "expected an object of id lists"),
+    ('{"train": "00000001"}', "'train' must be a list of id strings"),
+    ('{"train": [["00000001"]]}', "'train' must be a list of id strings"),
+    ("{not json", "not readable JSON"),
+])
+def test_a_malformed_split_file_is_a_file_error(tmp_path, table, words):
+    (tmp_path / "src").mkdir()
+    (tmp_path / "split.json").write_text(table)
+    with pytest.raises(RecadFileError, match=words):
+        import_deepcad(tmp_path / "src", tmp_path / "out", tmp_path / "split.json")
 
 
 def test_extrudes_without_profiles_are_dropped_as_deepcad_does():

@@ -3,7 +3,8 @@
 The tool (`blender_ext.py`) ships inside the bpy wheel and needs only the standard library,
 so no Blender executable is needed. The extension's files are staged into a scratch folder
 with the Python dependencies downloaded as wheels for the target Python, the wheel list is
-written into the staged manifest, and the zip is built and then validated.
+written into the staged manifest with the range of Blender versions whose Python the wheels
+are built for, and the zip is built and then validated.
 
     python scripts/build_extension.py                 # dist/recad-<version>-linux_x64.zip
     python scripts/build_extension.py --no-wheels     # dist/recad-<version>-nowheels.zip
@@ -26,6 +27,10 @@ ROOT = Path(__file__).resolve().parent.parent
 EXTENSION_FILES = ("blender_manifest.toml", "__init__.py", "LICENSE", "recad_blender", "operators", "recad_core")
 #: Blender ships numpy; a second copy in the extension would shadow Blender's own.
 PROVIDED_BY_BLENDER = ("numpy",)
+#: The Blender versions that run each CPython, as the manifest's range: from the first that
+#: runs it to the first that does not (None: no Blender has moved past it yet). A zip with
+#: wheels for one Python must not install into a Blender whose Python cannot load them.
+BLENDERS_BY_PYTHON = {"3.11": ("4.2.0", "5.1.0"), "3.13": ("5.1.0", None)}
 #: manylinux tags a Linux x86_64 Blender (glibc >= 2.28) can load, newest first.
 LINUX_X64 = ("manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_26_x86_64", "manylinux_2_17_x86_64",
              "manylinux2014_x86_64", "manylinux_2_5_x86_64", "manylinux1_x86_64", "linux_x86_64")
@@ -76,15 +81,20 @@ def download_wheels(reqs: list[str], python: str, dest: Path, extra_index: str |
     return sorted(p for p in dest.glob("*.whl") if p.name.split("-")[0].lower() not in PROVIDED_BY_BLENDER)
 
 
-def manifest_with_wheels(text: str, wheels: list[str]) -> str:
-    """The manifest with a top-level `wheels` list (inserted before the first table)."""
-    lines = text.splitlines()
+def manifest_with_wheels(text: str, wheels: list[str], python: str) -> str:
+    """The manifest with a top-level `wheels` list and the Blender versions whose Python is
+    `python` (the version keys are replaced; the new keys go before the first table)."""
+    first, past = BLENDERS_BY_PYTHON[python]
+    lines = [ln for ln in text.splitlines() if not ln.startswith(("blender_version_min", "blender_version_max"))]
     first_table = next(i for i, ln in enumerate(lines) if ln.startswith("["))
-    entry = ["wheels = ["] + [f'  "./wheels/{w}",' for w in wheels] + ["]", ""]
+    entry = [f'blender_version_min = "{first}"']
+    if past is not None:
+        entry.append(f'blender_version_max = "{past}"  # the first Blender whose Python the wheels do not match')
+    entry += ["wheels = ["] + [f'  "./wheels/{w}",' for w in wheels] + ["]", ""]
     return "\n".join(lines[:first_table] + entry + lines[first_table:]) + "\n"
 
 
-def stage(dest: Path, wheels: list[Path]) -> None:
+def stage(dest: Path, wheels: list[Path], python: str) -> None:
     for name in EXTENSION_FILES:
         src = ROOT / name
         if src.is_dir():
@@ -96,7 +106,7 @@ def stage(dest: Path, wheels: list[Path]) -> None:
         for wheel in wheels:
             shutil.copy2(wheel, dest / "wheels" / wheel.name)
         text = (dest / "blender_manifest.toml").read_text()
-        (dest / "blender_manifest.toml").write_text(manifest_with_wheels(text, [w.name for w in wheels]))
+        (dest / "blender_manifest.toml").write_text(manifest_with_wheels(text, [w.name for w in wheels], python))
 
 
 def run_tool(*args: str) -> None:
@@ -105,9 +115,11 @@ def run_tool(*args: str) -> None:
         raise SystemExit(f"error: blender_ext.py {args[0]} failed:\n{result.stdout}{result.stderr}")
 
 
-def build(out: Path, python: str = "3.11", wheels: bool = True, torch: str | None = None,
+def build(out: Path, *, python: str = "3.11", wheels: bool = True, torch: str | None = None,
           extra_index: str | None = None) -> Path:
     """Build and validate the zip; returns its path."""
+    if wheels and python not in BLENDERS_BY_PYTHON:
+        raise SystemExit(f"error: no known Blender runs Python {python}; choose {', '.join(BLENDERS_BY_PYTHON)}")
     version = tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
     out.mkdir(parents=True, exist_ok=True)
     suffix = f"linux_x64-py{python.replace('.', '')}" if wheels else "nowheels"
@@ -119,7 +131,7 @@ def build(out: Path, python: str = "3.11", wheels: bool = True, torch: str | Non
             (scratch / "download").mkdir()
             found = download_wheels(requirements(python, torch), python, scratch / "download", extra_index)
         (scratch / "recad").mkdir()
-        stage(scratch / "recad", found)
+        stage(scratch / "recad", found, python)
         run_tool("build", "--source-dir", str(scratch / "recad"), "--output-filepath", str(target))
     run_tool("validate", str(target))
     return target
@@ -135,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--torch", help="torch requirement or wheel file (default: the pinned CPU build)")
     parser.add_argument("--extra-index-url", help="an extra package index for pip (e.g. PyTorch's CPU index)")
     args = parser.parse_args(argv)
-    path = build(args.out, args.python, not args.no_wheels, args.torch, args.extra_index_url)
+    path = build(args.out, python=args.python, wheels=not args.no_wheels, torch=args.torch,
+                 extra_index=args.extra_index_url)
     print(f"{path} ({path.stat().st_size / 2**20:.1f} MiB)")
     return 0
 

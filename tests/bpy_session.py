@@ -26,6 +26,11 @@ PKG = "bl_ext.user_default.recad"
 BUILD = [sys.executable, str(ROOT / "scripts" / "build_extension.py")]
 
 
+#: Every operator the extension registers (bpy.ops.recad.<name>).
+OPERATORS = ("add_extrusion_box", "generate", "generate_from_boxes", "autocomplete", "edit_sketch",
+             "apply_sketch_edit", "finish_sketch_edit", "interpolate", "export")
+
+
 def build_zip(out: Path, *args: str) -> Path:
     done = subprocess.run([*BUILD, "--out", str(out), *args], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
@@ -188,3 +193,25 @@ def inside(mesh, points):
                + np.einsum("ij,ij->i", c, a) * lb)
         out.append(abs(np.arctan2(det, div).sum() * 2.0 / (4.0 * np.pi)) > 0.5)
     return np.array(out)
+
+
+class FakeLayout:
+    """Records what a panel draws (a real UI layout exists only with a window)."""
+
+    def __init__(self, log: list):
+        self.log = log
+
+    def label(self, text="", icon="NONE"):
+        self.log.append(("label", text))
+
+    def operator(self, idname, text="", icon="NONE"):
+        self.log.append(("operator", idname))
+        return type("Props", (), {})()
+
+    def prop(self, data, name, **kw):
+        self.log.append(("prop", name))
+
+    def box(self):
+        return self
+
+    row = column = lambda self, **kw: self

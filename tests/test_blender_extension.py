@@ -7,10 +7,9 @@ import subprocess
 import sys
 import zipfile
 
-from bpy_session import PKG, USER, add_table, blender, bpy, enabled, extension_zip, installed, package  # noqa: F401
+from bpy_session import (OPERATORS, PKG, USER, FakeLayout, add_table, blender, bpy, enabled, extension_zip,  # noqa: F401
+                         installed, package)
 
-OPERATORS = ("add_extrusion_box", "generate", "generate_from_boxes", "autocomplete", "edit_sketch",
-             "apply_sketch_edit", "finish_sketch_edit", "interpolate", "export")
 
 
 def test_the_zip_holds_the_extension_and_nothing_else(extension_zip):
@@ -101,28 +100,6 @@ def test_saving_and_reloading_keeps_images_and_properties(blender, tmp_path):
         buf = np.empty(len(img.pixels), np.float32)
         img.pixels.foreach_get(buf)
         np.testing.assert_allclose(buf, pixels[img.name], atol=1 / 255)
-
-
-class FakeLayout:
-    """Records what a panel draws (a real UI layout exists only with a window)."""
-
-    def __init__(self, log: list):
-        self.log = log
-
-    def label(self, text="", icon="NONE"):
-        self.log.append(("label", text))
-
-    def operator(self, idname, text="", icon="NONE"):
-        self.log.append(("operator", idname))
-        return type("Props", (), {})()
-
-    def prop(self, data, name, **kw):
-        self.log.append(("prop", name))
-
-    def box(self):
-        return self
-
-    row = column = lambda self, **kw: self
 
 
 def draw_panel(context) -> list:

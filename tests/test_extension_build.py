@@ -21,9 +21,20 @@ build_extension = importlib.import_module("build_extension")
 
 
 def test_the_wheel_list_goes_into_the_manifest_as_top_level_key():
-    text = 'id = "recad"\n\n[permissions]\nfiles = "x"\n'
-    out = tomllib.loads(build_extension.manifest_with_wheels(text, ["a-1.0-py3-none-any.whl"]))
+    text = 'id = "recad"\nblender_version_min = "4.2.0"\n\n[permissions]\nfiles = "x"\n'
+    out = tomllib.loads(build_extension.manifest_with_wheels(text, ["a-1.0-py3-none-any.whl"], "3.11"))
     assert out["wheels"] == ["./wheels/a-1.0-py3-none-any.whl"] and out["permissions"] == {"files": "x"}
+
+
+def test_wheels_for_one_python_are_only_offered_to_the_blenders_that_run_it():
+    text = (Path(build_extension.ROOT) / "blender_manifest.toml").read_text()
+    assert "blender_version_max" not in tomllib.loads(text)  # no wheels: any Blender with the packages
+    py311 = tomllib.loads(build_extension.manifest_with_wheels(text, ["a.whl"], "3.11"))
+    assert (py311["blender_version_min"], py311["blender_version_max"]) == ("4.2.0", "5.1.0")  # 5.1 runs 3.13
+    py313 = tomllib.loads(build_extension.manifest_with_wheels(text, ["a.whl"], "3.13"))
+    assert py313["blender_version_min"] == "5.1.0" and "blender_version_max" not in py313
+    with pytest.raises(SystemExit, match="no known Blender runs Python 3.12"):
+        build_extension.build(Path("unused"), python="3.12")
 
 
 def test_torch_is_asked_for_as_its_cpu_build_and_numpy_is_left_to_blender():
@@ -37,9 +48,10 @@ def test_torch_is_asked_for_as_its_cpu_build_and_numpy_is_left_to_blender():
 @pytest.fixture(scope="module")
 def full_zip(tmp_path_factory) -> Path:
     """Built once: downloads the wheels from the package index (about 290 MB) and validates."""
-    return build_extension.build(tmp_path_factory.mktemp("full"), "3.11", wheels=True)
+    return build_extension.build(tmp_path_factory.mktemp("full"), python="3.11", wheels=True)
 
 
+@pytest.mark.network
 def test_the_full_zip_bundles_the_wheels(full_zip):
     archive = zipfile.ZipFile(full_zip)
     manifest = tomllib.loads(archive.read("blender_manifest.toml").decode())
@@ -51,6 +63,7 @@ def test_the_full_zip_bundles_the_wheels(full_zip):
     torch = next(Path(w).name for w in wheels if Path(w).name.startswith("torch-"))
     assert "+cpu" in torch and "cp311" in torch
     assert manifest["platforms"] == ["linux-x64"]
+    assert (manifest["blender_version_min"], manifest["blender_version_max"]) == ("4.2.0", "5.1.0")
 
 
 #: Run by a Python that has only bpy (and the numpy it brings), like a Blender install.
@@ -66,6 +79,8 @@ print(rc, *(m.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]) for m in
 """
 
 
+@pytest.mark.network
+@pytest.mark.slow
 def test_the_full_zip_generates_in_a_python_that_has_only_bpy(full_zip, tmp_path):
     """What a Blender user gets: every dependency comes from the bundled wheels."""
     venv = tmp_path / "bare"

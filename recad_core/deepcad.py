@@ -142,9 +142,9 @@ def _profile(entity: Field, plane: _Plane) -> Profile:
     if not loops:
         raise ImportSkip("empty sketch profile")
 
-    def extent(lp: Loop) -> float:
+    def extent(lp: Loop) -> float:  # in Python floats: a side beyond the float range is inf, no warning
         lo, hi = profiles_bounds([Profile(lp)])
-        return float(np.prod(hi - lo))
+        return math.prod(float(b) - float(a) for a, b in zip(lo, hi))
 
     # the outer loop is the flagged one; with none or several flagged, the largest one
     outers = [lp for flag, lp in loops if flag] or [lp for _, lp in loops]
@@ -331,6 +331,9 @@ def bbox_verdict(model: CADModel, data: dict, build) -> dict:
     is_equal = bool(is_inside and (np.abs(lo - lo_s) <= tol).all() and (np.abs(hi - hi_s) <= tol).all())
     out = {"inside": is_inside, "equal": is_equal}
     if not is_equal:
-        out["why"] = (f"rebuilt {lo.round(5).tolist()}..{hi.round(5).tolist()} vs stored "
-                      f"{lo_s.round(5).tolist()}..{hi_s.round(5).tolist()}")
+        out["why"] = f"rebuilt {_corners(lo, hi)} vs stored {_corners(lo_s, hi_s)}"
     return out
+
+
+def _corners(lo: np.ndarray, hi: np.ndarray) -> str:
+    return "..".join("[" + ", ".join(f"{float(x):.6g}" for x in p) + "]" for p in (lo, hi))

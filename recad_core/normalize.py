@@ -9,6 +9,7 @@ profile in its sketch's isotropic frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,8 +72,10 @@ def _normalized(ext: SourceExtrusion, norm: Normalization) -> Extrusion | None:
                 return None
             clip_lo[face], clip_hi[face] = profiles_bounds(profiles)
         lo, hi = norm.to_normalized(clip_lo), norm.to_normalized(clip_hi)
-    (u0, v0), (u1, v1) = profiles_bounds(profiles)
+    (u0, v0), (u1, v1) = (map(float, corner) for corner in profiles_bounds(profiles))
     side = max(u1 - u0, v1 - v0)
+    if not 0 < side < math.inf or 1.0 / side == math.inf:
+        raise ValidationError(f"sketch profiles of size {side:g} cannot be scaled to their frame")
     frame = ((u1 - u0) / side, (v1 - v0) / side)
     local = [p.transformed((1.0 / side, 1.0 / side), (-u0 / side, -v0 / side)) for p in profiles]
     box = ExtrusionBox(tuple(np.clip(lo, -1, 1)), tuple(np.clip(hi, -1, 1)), ext.direction, ext.op)

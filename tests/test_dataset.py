@@ -8,28 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recad_core import CADModel, Extrusion, ExtrusionBox, RecadFileError, Sketch
+from recad_core import CADModel, Extrusion, RecadFileError, Sketch
 from recad_core import dataset
-from recad_core.curves import Circle, Line, Loop, Profile
+from recad_core.curves import Profile
 from recad_core.dataset import compare_stats, dataset_stats, format_stats, iter_model_paths, load_models
 from recad_core.recad_json import model_to_dict, save
 
-
-def rect(x0: float, y0: float, x1: float, y1: float) -> Loop:
-    pts = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-    return Loop(tuple(Line(pts[i], pts[(i + 1) % 4]) for i in range(4)))
-
-
-def circle(cx: float, cy: float, r: float) -> Loop:
-    return Loop((Circle((cx, cy), r),))
-
-
-def box(lo, hi, direction: str = "z", op: str = "union") -> ExtrusionBox:
-    return ExtrusionBox(lo, hi, direction, op)
-
-
-def full_raster() -> Sketch:
-    return Sketch.from_raster(np.ones((32, 32), bool))
+from helpers import box, circle_loop, full_sketch, rect_loop
 
 
 CUBE = box((-1, -1, -1), (1, 1, 1))
@@ -44,19 +29,19 @@ def tiny(tmp_path: Path) -> Path:
     """Three readable models (one vector square, one ring + circular cut, one raster-only
     square with a square hole), two unreadable files and a file that is not a model."""
     root = tmp_path / "set"
-    write(root / "a.recad.json", Extrusion(CUBE, Sketch.from_profiles([Profile(rect(0, 0, 1, 1))], (1, 1))))
-    ring = Profile(circle(0.5, 0.25, 0.25), (circle(0.5, 0.25, 0.1),))
+    write(root / "a.recad.json", Extrusion(CUBE, Sketch.from_profiles([Profile(rect_loop(0, 0, 1, 1))], (1, 1))))
+    ring = Profile(circle_loop(0.5, 0.25, 0.25), (circle_loop(0.5, 0.25, 0.1),))
     write(root / "sub" / "b.recad.json",
           Extrusion(box((-1, -1, -1), (1, 1, 0), "x"), Sketch.from_profiles([ring], (1.0, 0.5))),
           Extrusion(box((-0.2, -0.2, -1), (0.2, 0.2, 0), "z", "subtract"),
-                    Sketch.from_profiles([Profile(circle(0.5, 0.5, 0.5))], (1, 1))))
+                    Sketch.from_profiles([Profile(circle_loop(0.5, 0.5, 0.5))], (1, 1))))
     img = np.zeros((32, 32), bool)
     img[4:28, 4:28] = True
     img[12:20, 12:20] = False
     write(root / "sub" / "deeper" / "c.recad.json",
           Extrusion(box((-1, -1, -1), (1, 1, -0.6), "y"), Sketch.from_raster(img)))
     (root / "broken.recad.json").write_text("{not json")
-    data = model_to_dict(CADModel((Extrusion(CUBE, full_raster()),)))
+    data = model_to_dict(CADModel((Extrusion(CUBE, full_sketch()),)))
     data["normalization"]["scale"] = "large"
     (root / "sub" / "bad-scale.recad.json").write_text(json.dumps(data))
     (root / "notes.txt").write_text("not a model")
@@ -119,9 +104,9 @@ def test_stats_on_a_tiny_dataset_gives_exact_counts(tiny: Path) -> None:
 def test_sketch_complexity_counts_polygon_vertices_of_the_32px_contours(tmp_path: Path) -> None:
     frame = (1, 1)
     shapes = [
-        Profile(rect(0.25, 0.25, 0.75, 0.75)),                                             # 4
-        Profile(rect(0, 0, 1, 1), (rect(0.25, 0.25, 0.75, 0.75),)),                        # 8
-        Profile(rect(0, 0, 1, 1), (rect(0.125, 0.25, 0.375, 0.75), rect(0.625, 0.25, 0.875, 0.75))),  # 12
+        Profile(rect_loop(0.25, 0.25, 0.75, 0.75)),                                             # 4
+        Profile(rect_loop(0, 0, 1, 1), (rect_loop(0.25, 0.25, 0.75, 0.75),)),                        # 8
+        Profile(rect_loop(0, 0, 1, 1), (rect_loop(0.125, 0.25, 0.375, 0.75), rect_loop(0.625, 0.25, 0.875, 0.75))),  # 12
     ]
     for i, profile in enumerate(shapes):
         write(tmp_path / f"m{i}.recad.json", Extrusion(CUBE, Sketch.from_profiles([profile], frame)))
@@ -137,7 +122,7 @@ def test_sketch_complexity_counts_polygon_vertices_of_the_32px_contours(tmp_path
     ((1.0, -0.8, 1.0), ">8"),     # 2 x 0.2
 ])
 def test_box_aspect_bins(tmp_path: Path, hi: tuple[float, float, float], label: str) -> None:
-    write(tmp_path / "m.recad.json", Extrusion(box((-1, -1, -1), hi), full_raster()))
+    write(tmp_path / "m.recad.json", Extrusion(box((-1, -1, -1), hi), full_sketch()))
     aspects = dataset_stats(tmp_path)["box_aspect"]
     assert {k: v for k, v in aspects.items() if v} == {label: 1}
 
@@ -146,13 +131,13 @@ def test_box_aspect_bins(tmp_path: Path, hi: tuple[float, float, float], label: 
 def pieces(tmp_path: Path) -> Path:
     """One cube; two overlapping boxes (one piece); two boxes apart (two pieces); a cube cut
     away whole (does not build)."""
-    write(tmp_path / "cube.recad.json", Extrusion(CUBE, full_raster()))
-    write(tmp_path / "overlap.recad.json", Extrusion(box((-1, -1, -1), (0.2, 1, 1)), full_raster()),
-          Extrusion(box((-0.2, -1, -1), (1, 1, 1)), full_raster()))
-    write(tmp_path / "apart.recad.json", Extrusion(box((-1, -1, -1), (-0.2, 1, 1)), full_raster()),
-          Extrusion(box((0.2, -1, -1), (1, 1, 1)), full_raster()))
-    write(tmp_path / "gone.recad.json", Extrusion(CUBE, full_raster()),
-          Extrusion(box((-1, -1, -1), (1, 1, 1), "z", "subtract"), full_raster()))
+    write(tmp_path / "cube.recad.json", Extrusion(CUBE, full_sketch()))
+    write(tmp_path / "overlap.recad.json", Extrusion(box((-1, -1, -1), (0.2, 1, 1)), full_sketch()),
+          Extrusion(box((-0.2, -1, -1), (1, 1, 1)), full_sketch()))
+    write(tmp_path / "apart.recad.json", Extrusion(box((-1, -1, -1), (-0.2, 1, 1)), full_sketch()),
+          Extrusion(box((0.2, -1, -1), (1, 1, 1)), full_sketch()))
+    write(tmp_path / "gone.recad.json", Extrusion(CUBE, full_sketch()),
+          Extrusion(box((-1, -1, -1), (1, 1, 1), "z", "subtract"), full_sketch()))
     return tmp_path
 
 
@@ -166,7 +151,7 @@ def test_one_piece_share_counts_connected_solids_overall_and_for_multi_extrusion
 
 def test_comparison_sets_the_one_piece_shares_beside_each_other(pieces: Path, tmp_path_factory) -> None:
     single = tmp_path_factory.mktemp("single")
-    write(single / "cube.recad.json", Extrusion(CUBE, full_raster()))
+    write(single / "cube.recad.json", Extrusion(CUBE, full_sketch()))
     rows = {(r["quantity"], r["bin"]): r for r in compare_stats(dataset_stats(pieces), dataset_stats(single))["rows"]}
     assert rows["one-piece solids", "all"]["reference"] == 2 / 3
     assert rows["one-piece solids", "all"]["difference"] == pytest.approx(1 / 3)

@@ -15,6 +15,8 @@ _EXPORTS = {
     "ImportSkip": "errors", "RecadError": "errors", "RecadFileError": "errors", "ValidationError": "errors",
     "CADModel": "model", "Extrusion": "model", "Normalization": "model",
     "MODEL_RESOLUTION": "sketch", "Sketch": "sketch",
+    "Conditioning": "options", "Mode": "options", "Sampler": "options", "Sampling": "options",
+    "Checked": "validity", "check_part": "validity",
 }
 
 __all__ = sorted(_EXPORTS)

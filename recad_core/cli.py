@@ -54,21 +54,10 @@ class _StderrHandler(logging.StreamHandler):
         pass
 
 
-def _logging_to_stderr() -> logging.Handler | None:
-    """Route the `recad` logger (warnings and up) to stderr while a command runs, unless the
-    caller has configured logging itself."""
-    if log.handlers or logging.getLogger().handlers:
-        return None
-    handler = _StderrHandler()
-    log.addHandler(handler)
-    if log.level == logging.NOTSET:
-        log.setLevel(logging.WARNING)
-    return handler
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one `recad` command; returns the exit code (2 for user errors, 1 for bugs)."""
-    handler = _logging_to_stderr()
+    handler = _StderrHandler()  # the `recad` logger's records reach the user while the command runs
+    log.addHandler(handler)
     try:
         args = build_parser().parse_args(argv)
         return args.run(args)
@@ -86,5 +75,4 @@ def main(argv: Sequence[str] | None = None) -> int:
                       "traceback)")
         return EXIT_BUG
     finally:
-        if handler is not None:
-            log.removeHandler(handler)
+        log.removeHandler(handler)

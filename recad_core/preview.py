@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 from manifold3d import Manifold
 
-from .recad_json import write_atomic
+from .fileio import write_atomic
 
 _LIGHT = np.array([0.45, -0.35, 0.82])
 _LIGHT /= np.linalg.norm(_LIGHT)

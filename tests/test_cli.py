@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import logging
 import subprocess
 import sys
 import types
@@ -14,7 +16,7 @@ import pytest
 import trimesh
 
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization, Sketch
-from recad_core.cli import main
+from recad_core.cli import build_parser, main
 from recad_core.curves import Circle, Line, Loop, Profile
 from recad_core.mesh_export import FORMATS
 from recad_core.recad_json import load, save
@@ -238,3 +240,62 @@ def test_python_m_recad_core_is_the_cli(tmp_path: Path) -> None:
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.strip() == f"recad: error: {tmp_path / 'missing'}: no such file or directory"
+
+
+def test_an_unexpected_error_is_logged_with_its_traceback_and_exits_1(capsys, monkeypatch, dataset: Path) -> None:
+    import recad_core.commands.stats as stats
+
+    def broken(path):
+        raise TypeError("a bug in RECAD")
+
+    monkeypatch.setattr(stats, "dataset_stats", broken)
+    rc, out, err = run(capsys, "data", "stats", dataset)
+    assert rc == 1 and out == ""
+    assert err.startswith("recad: ERROR: unexpected error")
+    assert "Traceback (most recent call last)" in err and "TypeError: a bug in RECAD" in err
+    assert logging.getLogger("recad").handlers == []  # the command's handler is gone afterwards
+
+
+def test_every_command_is_a_module_with_add_parser_and_run() -> None:
+    from recad_core import commands
+
+    modules = (*commands.DATA, *commands.TOP, *commands.BENCH)
+    assert len({m.__name__ for m in modules}) == len(modules)
+    parser = build_parser()
+    for module in modules:
+        assert callable(module.add_parser) and callable(module.run), module.__name__
+    leaves = {("data", "import-deepcad"), ("data", "import-fusion360"), ("data", "stats"), ("data", "compare"),
+              ("data", "synth"), ("mesh",), ("preview",), ("generate",), ("interpolate",), ("evaluate",), ("train",),
+              ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
+              ("bench", "all")}
+    found = set()
+
+    def walk(p: argparse.ArgumentParser, path: tuple[str, ...]) -> None:
+        subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            found.add(path)
+            assert p.get_default("run").__module__.startswith("recad_core.commands."), path
+        for action in subs:
+            for name, child in action.choices.items():
+                walk(child, (*path, name))
+
+    walk(parser, ())
+    assert found == leaves
+
+
+def test_help_texts_state_the_defaults_they_use(capsys) -> None:
+    from recad_core import defaults
+
+    texts = {}
+    for argv in (["generate"], ["evaluate"], ["train"], ["bench", "generate"], ["interpolate"], ["preview"]):
+        assert main([*argv, "--help"]) == 0
+        texts[" ".join(argv)] = " ".join(capsys.readouterr().out.split())
+    assert f"sampling steps ({defaults.STEPS})" in texts["generate"]
+    assert f"models per batch ({defaults.BATCH_SIZE})" in texts["generate"]
+    assert f"({defaults.SAMPLER})" in texts["generate"] and f"({defaults.MODE})" in texts["generate"]
+    assert f"--generate: sampling steps ({defaults.STEPS})" in texts["evaluate"]
+    assert f"references per run ({defaults.EVAL_N_REF})" in texts["evaluate"]
+    assert "vae " + str(defaults.TRAIN_STEPS["vae"]) in texts["train"]
+    assert f"({','.join(map(str, defaults.BENCH_STEPS))})" in texts["bench generate"]
+    assert f"frames, ends included ({defaults.INTERPOLATE_FRAMES})" in texts["interpolate"]
+    assert f"pixels per model ({defaults.PREVIEW_SIZE})" in texts["preview"]

@@ -346,3 +346,37 @@ def test_bench_generate_prints_a_table(capsys, weights: Path, tmp_path: Path) ->
     assert result["hardware"]["cpu_count"] >= 1
     rc, _, err = run(capsys, "bench", "generate", "--steps-list", "10,x", "--weights", weights)
     assert_usage_error(rc, err)
+
+
+def test_resume_compares_the_stored_options(capsys, weights: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    first = generate(capsys, weights, out, "--guidance", "z:union", count=4)
+    stored = json.loads((out / ".progress.json").read_text())["options"]
+    assert stored == {k: v for k, v in first["options"].items() if k != "weights"}
+    assert (stored["steps"], stored["sampler"], stored["guidance"], stored["boxes"]) == (2, "pndm", "z:union", None)
+    rc, _, err = run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights,
+                     "--steps", 3, "--batch-size", 4, "--guidance", "z:union", "--resume")
+    assert_usage_error(rc, err)
+    assert "steps 2 -> 3" in err
+    boxes = tmp_path / "boxes.json"
+    boxes.write_text(json.dumps([{"min": [0, 0, 0], "max": [1, 1, 1], "direction": "z", "op": "union"}]))
+    rc, _, err = run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights, *FAST,
+                     "--boxes", boxes, "--resume")
+    assert_usage_error(rc, err)
+    assert "other boxes" in err and "guidance 'z:union' -> None" in err
+    (out / ".progress.json").write_text(json.dumps({"options": {**stored, "sampler": "euler"}, "failed": {}}))
+    rc, _, err = run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights, *FAST,
+                     "--guidance", "z:union", "--resume")
+    assert_usage_error(rc, err)
+    assert "cannot resume" in err and "sampler" in err and "delete" in err
+
+
+def test_a_number_of_extrusions_only(capsys, weights: Path, tmp_path: Path) -> None:
+    summary = generate(capsys, weights, tmp_path / "out", "--extrusions", 2, count=6)
+    assert summary["options"]["extrusions"] == 2
+    for i in valid_indices(summary):
+        assert len(load(tmp_path / "out" / f"{i}.recad.json")) <= 2
+    rc, _, err = run(capsys, "generate", "--count", 2, "--out", tmp_path / "bad", "--weights", weights, *FAST,
+                     "--extrusions", 5)
+    assert_usage_error(rc, err)
+    assert "never saw a part with exactly 5" in err or "1 to" in err

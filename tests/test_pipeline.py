@@ -3,6 +3,7 @@ per-model noise, the padding encoding, and refusal of broken weights."""
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import numpy as np
@@ -11,16 +12,19 @@ import torch
 
 from recad_core import encoding as enc
 from recad_core.boxes import Direction, Op
-from recad_core.diffusion import make_sampler, sample, train_scheduler
+from recad_core.diffusion import load_schedule, make_sampler, sample, train_scheduler
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.models.box_denoiser import BoxDenoiser
 from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
-from recad_core.options import Conditioning, Sampling, parse_guidance
-from recad_core.pipeline import RecadPipeline
+from recad_core.model import Normalization
+from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
+from recad_core.pipeline import BUNDLED, INDEX_FILE, RecadPipeline
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
 from recad_core.synth.generate import synth_model
+
+from helpers import box
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -165,3 +169,100 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
         pipeline.generate(1, conditioning=Conditioning(extrusions=3))
     with pytest.raises(ValidationError, match="1 to 4"):
         pipeline.generate(1, conditioning=Conditioning(extrusions=5))
+
+
+# --- options as values -------------------------------------------------------------------
+
+def test_sampling_options_round_trip_and_refuse_bad_values():
+    sampling = Sampling(steps=7, sampler="ddpm", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
+                        batch_size=3)
+    assert sampling.sampler is Sampler.DDPM and sampling.mode is Mode.CONTOUR
+    data = sampling.to_dict()
+    assert data == {"steps": 7, "sampler": "ddpm", "mode": "contour", "guidance": "z:union,x:subtract",
+                    "batch_size": 3, "device": "cpu"}
+    assert Sampling.from_dict(json.loads(json.dumps(data))) == sampling
+    assert Sampling.from_dict({}) == Sampling()
+    for bad in ({"steps": 0}, {"steps": "5"}, {"sampler": "euler"}, {"mode": "vector"}, {"batch_size": -1},
+                {"guidance": "x:subtract"}, {"guidance": 3}):
+        with pytest.raises(ValidationError):
+            Sampling.from_dict(bad)
+
+
+def test_conditioning_round_trips_and_takes_one_condition():
+    model = synth_model(0, 3)
+    boxes = tuple(e.box for e in model.extrusions)
+    for conditioning in (Conditioning(), Conditioning(extrusions=2),
+                         Conditioning(boxes=boxes, normalization=Normalization(2.0, (1.0, 0.0, -1.0)))):
+        assert Conditioning.from_dict(json.loads(json.dumps(conditioning.to_dict()))) == conditioning
+    completion = Conditioning(complete=model)
+    assert completion.normalization == model.normalization and completion.denormalize
+    again = Conditioning.from_dict(json.loads(json.dumps(completion.to_dict())))
+    assert dumps(again.complete) == dumps(model) and again.to_dict() == completion.to_dict()
+    with pytest.raises(ValidationError, match="not boxes and complete"):
+        Conditioning(boxes=boxes, complete=model)
+    with pytest.raises(ValidationError, match="first box must be a union"):
+        Conditioning(boxes=(box(op="subtract"), box()))
+
+
+def test_the_pipeline_refuses_options_it_cannot_sample(pipeline):
+    with pytest.raises(ValidationError, match="guidance fixes the extrusions"):
+        pipeline.generate(1, sampling=Sampling(guidance=parse_guidance("z:union")),
+                          conditioning=Conditioning(extrusions=1))
+    with pytest.raises(ValidationError, match="device cuda"):
+        pipeline.generate(1, sampling=Sampling(device="cuda"))
+
+
+# --- a saved pipeline describes itself -----------------------------------------------------
+
+def test_a_saved_pipeline_has_an_index_and_its_noise_schedule(pipeline, tmp_path):
+    pipeline.save_pretrained(tmp_path / "p")
+    index = json.loads((tmp_path / "p" / INDEX_FILE).read_text())
+    assert index["format"] == "recad-pipeline" and index["version"] == 1 and index["n_max"] == 4
+    assert {name: (tmp_path / "p" / folder).is_dir() for name, folder in index["components"].items()} == {
+        "vae": True, "box_denoiser": True, "sketch_denoiser": True, "scheduler": True, "retrieval": True}
+    config = json.loads((tmp_path / "p" / "scheduler" / "scheduler_config.json").read_text())
+    assert config["_class_name"] == "DDPMScheduler" and config["beta_schedule"] == "squaredcos_cap_v2"
+    # the schedule is read from the folder, not from code constants: another one samples otherwise
+    config["beta_schedule"] = "linear"
+    (tmp_path / "p" / "scheduler" / "scheduler_config.json").write_text(json.dumps(config))
+    other = RecadPipeline.from_pretrained(tmp_path / "p")
+    assert other.schedule.config.beta_schedule == "linear"
+    fast = Sampling(steps=2, mode="contour")
+    assert ([dumps(g.model) for g in other.generate(4, seed=1, sampling=fast) if g.model]
+            != [dumps(g.model) for g in pipeline.generate(4, seed=1, sampling=fast) if g.model])
+
+
+@pytest.mark.parametrize("case", ["no index", "foreign folder", "old version", "component gone", "n_max differs",
+                                  "schedule broken"])
+def test_an_old_or_foreign_folder_is_a_clear_error(pipeline, tmp_path, case):
+    root = tmp_path / "p"
+    pipeline.save_pretrained(root)
+    index_path = root / INDEX_FILE
+    index = json.loads(index_path.read_text())
+    expected = {"no index": f"no {INDEX_FILE}", "foreign folder": "none of vae", "old version": "version 0",
+                "component gone": "scheduler", "n_max differs": "n_max 9", "schedule broken": "noise schedule"}[case]
+    if case == "no index":
+        index_path.unlink()  # a folder saved before the index existed
+    elif case == "foreign folder":
+        root = tmp_path / "elsewhere"
+        root.mkdir()
+        (root / "model.bin").write_bytes(b"\0")
+    elif case == "old version":
+        index_path.write_text(json.dumps({**index, "version": 0}))
+    elif case == "component gone":
+        shutil.rmtree(root / "scheduler")
+    elif case == "n_max differs":
+        index_path.write_text(json.dumps({**index, "n_max": 9}))
+    elif case == "schedule broken":
+        (root / "scheduler" / "scheduler_config.json").write_text('{"_class_name": "DDPMScheduler", '
+                                                                  '"beta_schedule": "wiggly"}')
+    with pytest.raises(RecadFileError, match=expected):
+        RecadPipeline.from_pretrained(root)
+
+
+def test_the_bundled_model_describes_itself():
+    root = BUNDLED
+    index = json.loads((root / INDEX_FILE).read_text())
+    assert index["n_max"] == json.loads((root / "box_denoiser" / "config.json").read_text())["n_max"]
+    assert all((root / folder).is_dir() for folder in index["components"].values())
+    assert load_schedule(root / index["components"]["scheduler"]).config.num_train_timesteps == 1000

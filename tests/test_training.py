@@ -287,3 +287,40 @@ def test_torchrun_two_cpu_processes(data_dir: Path, tmp_path: Path) -> None:
     assert [e["step"] for e in log(out, "boxes")] == [1, 2, 3, 4]
     assert (out / "box_denoiser" / "diffusion_pytorch_model.safetensors").is_file()
     assert torch.load(out / "checkpoints" / "boxes" / "step-00000004.pt", weights_only=True)["step"] == 4
+
+
+def test_the_stages_together_make_a_pipeline_folder_that_loads(data_dir: Path, vae_out: Path, tmp_path: Path) -> None:
+    from recad_core.diffusion import train_scheduler
+    from recad_core.options import Sampling
+    from recad_core.pipeline import INDEX_FILE, RecadPipeline
+
+    out = with_vae(vae_out, tmp_path)
+    train_boxes(data_dir, out, steps=2, batch_size=8, network=BOX_NET, progress=False)
+    assert (out / "scheduler" / "scheduler_config.json").is_file()  # the schedule the boxes trained on
+    assert not (out / INDEX_FILE).exists()  # not a pipeline yet: no sketch denoiser, no retrieval
+    train_sketches(data_dir, out, steps=2, batch_size=4, network=SKETCH_NET, progress=False)
+    train_retrieval(data_dir, out, max_entries=10)
+    index = json.loads((out / INDEX_FILE).read_text())
+    assert index["n_max"] == 6 and set(index["components"]) == {"vae", "box_denoiser", "sketch_denoiser",
+                                                                  "scheduler", "retrieval"}
+    pipeline = RecadPipeline.from_pretrained(out)
+    assert torch.equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod)
+    assert len(pipeline.generate(2, sampling=Sampling(steps=2))) == 2
+
+
+def test_the_bundled_recipe_is_recad_train_s_defaults() -> None:
+    """scripts/train_bundled.sh states no step counts, batch sizes or learning rate: it runs
+    the defaults, so the recipe is written once (defaults.TRAIN_*)."""
+    script = (REPO / "scripts" / "train_bundled.sh").read_text()
+    runs = [line for line in script.splitlines() if line.startswith("$recad train")]
+    assert [line.split()[2] for line in runs] == ["vae", "boxes", "sketches", "retrieval"]
+    for line in runs:
+        assert "--batch-size" not in line and "--lr" not in line and "--n-max" not in line
+        assert "--steps" not in line or "${" in line  # only an explicit override
+    args = parser().parse_args(["train", "boxes", "--data", "d", "--out", "o"])
+    assert args.steps is None and args.batch_size is None  # the stage functions' defaults apply
+    from recad_core import defaults
+    import inspect
+
+    assert inspect.signature(train_boxes).parameters["steps"].default == defaults.TRAIN_STEPS["boxes"]
+    assert inspect.signature(train_vae).parameters["batch_size"].default == defaults.TRAIN_BATCH["vae"]

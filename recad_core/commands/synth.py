@@ -38,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     from ..synth.generate import synthesize  # lazy: only this command needs the generator
 
     out = output_dir(args.out)
-    report = synthesize(args.count, args.seed, out, args.max_extrusions, args.workers, args.split)
+    report = synthesize(args.count, args.seed, out, max_extrusions=args.max_extrusions, workers=args.workers,
+                        split=args.split)
     print(f"wrote {report['count']} models (seed {args.seed}) to {out}; "
           f"{report['duplicates_dropped']} duplicates dropped of {report['drawn']} drawn")
     if "splits" in report:

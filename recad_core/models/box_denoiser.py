@@ -11,6 +11,7 @@ from diffusers.models.embeddings import TimestepEmbedding, Timesteps
 from diffusers.models.modeling_utils import ModelMixin
 from torch import nn
 
+from .. import defaults
 from ..encoding import COORDS, GUIDES
 
 
@@ -25,7 +26,7 @@ class BoxDenoiser(ModelMixin, ConfigMixin):
     part of the saved config, so a trained model carries what sampling needs."""
 
     @register_to_config
-    def __init__(self, n_max: int = 6, width: int = 128, layers: int = 4, heads: int = 4, feedforward: int = 256,
+    def __init__(self, n_max: int = defaults.N_MAX, width: int = 128, layers: int = 4, heads: int = 4, feedforward: int = 256,
                  guidance_histogram: list | None = None):
         super().__init__()
         self.coords_in = mlp(COORDS, width)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import recad_json
+from .. import defaults, recad_json
+from ..fileio import write_atomic
 from ..boxes import Direction, Op
 from ..dedup import model_key
 from ..errors import ValidationError
@@ -29,7 +30,6 @@ from .patterns import PATTERNS
 #: Share of parts whose main axis ends up along x, y, z; side extrusions (ribs, cross holes)
 #: add to x, so the extrusion shares come out as the real sample's 11 / 44 / 45 %.
 AXIS_SHARES = {Direction.X: 0.07, Direction.Y: 0.44, Direction.Z: 0.49}
-DEFAULT_MAX_EXTRUSIONS = 6
 _ATTEMPTS = 50
 #: A cut must remove at least this share of its own prism's volume.
 _MIN_CUT_SHARE = 1e-3
@@ -83,7 +83,7 @@ def assembly_problem(model: CADModel, allow_pieces: bool = False) -> str | None:
     return None
 
 
-def synth_model(seed: int, index: int, max_extrusions: int = DEFAULT_MAX_EXTRUSIONS) -> CADModel:
+def synth_model(seed: int, index: int, max_extrusions: int = defaults.SYNTH_MAX_EXTRUSIONS) -> CADModel:
     """The index-th part of a seed (deterministic)."""
     rng = np.random.default_rng([seed, index])
     patterns = {n: p for n, p in PATTERNS.items() if max_extrusions > 1 or n == "prism"}  # others need 2+
@@ -126,8 +126,8 @@ def _split_names(split: tuple[float, float, float] | None, count: int, seed: int
     return list(names)
 
 
-def synthesize(count: int, seed: int, out: Path, max_extrusions: int = DEFAULT_MAX_EXTRUSIONS,
-               workers: int = 1, split: tuple[float, float, float] | None = None,
+def synthesize(count: int, seed: int, out: Path, *, max_extrusions: int = defaults.SYNTH_MAX_EXTRUSIONS,
+               workers: int = defaults.SYNTH_WORKERS, split: tuple[float, float, float] | None = None,
                progress: bool = True) -> dict:
     """Write `count` unique parts to out/ (or out/train|val|test/ with a split) and
     out/synth_report.json; returns the report."""
@@ -164,7 +164,7 @@ def synthesize(count: int, seed: int, out: Path, max_extrusions: int = DEFAULT_M
                 continue
             seen.add(key)
             folder = out / splits[len(written)] if splits else out
-            recad_json.write_atomic(folder / f"{index:07d}{recad_json.SUFFIX}", payload)
+            write_atomic(folder / f"{index:07d}{recad_json.SUFFIX}", payload)
             written.append(f"{index:07d}")
             if bar:
                 bar.update()
@@ -179,5 +179,5 @@ def synthesize(count: int, seed: int, out: Path, max_extrusions: int = DEFAULT_M
               "drawn": len(written) + duplicates, "duplicates_dropped": duplicates}
     if splits:
         report["splits"] = {name: splits.count(name) for name in ("train", "val", "test")}
-    recad_json.write_atomic(out / "synth_report.json", json.dumps(report, indent=1))
+    write_atomic(out / "synth_report.json", json.dumps(report, indent=1))
     return report

@@ -44,7 +44,7 @@ def model_from_dict(data: dict) -> CADModel:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValidationError("not a RECAD model (missing \"format\": \"recad\")")
     version = data.get("version")
-    if version != VERSION:
+    if type(version) is not int or version != VERSION:
         raise ValidationError(f"unsupported recad.json version {version!r} (this RECAD reads version {VERSION})")
     exts = data.get("extrusions")
     if not isinstance(exts, list):
@@ -63,8 +63,11 @@ def model_from_dict(data: dict) -> CADModel:
     provenance = data.get("provenance", {})
     if not isinstance(provenance, dict):
         raise ValidationError("\"provenance\" must be an object")
+    model_id = data.get("id", "")
+    if not isinstance(model_id, str):
+        raise ValidationError(f"\"id\" must be a string, got {model_id!r:.40}")
     normalization = Normalization(norm.get("scale", 1.0), norm.get("offset", (0.0, 0.0, 0.0)))
-    return CADModel(tuple(extrusions), normalization, provenance, str(data.get("id", "")))
+    return CADModel(tuple(extrusions), normalization, provenance, model_id)
 
 
 def dumps(model: CADModel) -> str:

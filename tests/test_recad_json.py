@@ -153,6 +153,8 @@ BAD_FILES = {
     "no format": (_delete(["format"]), 'missing "format"'),
     "version 2": (_set(["version"], 2), "unsupported recad.json version 2"),
     "no version": (_delete(["version"]), "unsupported recad.json version None"),
+    "version true": (_set(["version"], True), "unsupported recad.json version True"),
+    "id a list": (_set(["id"], ["part"]), '"id" must be a string'),
     "extrusions not a list": (_set(["extrusions"], {}), '"extrusions" must be a list'),
     "no extrusions": (_set(["extrusions"], []), "at least one extrusion"),
     "box missing min": (_delete(["extrusions", 0, "box", "min"]), "extrusion 0: box is missing ['min']"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import logging
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,7 @@ from .preferences import SKETCH_MODES
 from .preferences import settings as read_settings
 
 FORMATS = ("stl", "obj", "glb", "blend")
+log = logging.getLogger("recad")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -110,7 +112,8 @@ def generate(args: argparse.Namespace) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    """The `recad` command's handler: an exit status, never a traceback for user errors."""
+    """The `recad` command's handler: an exit status, never a traceback for user errors (a
+    RECAD bug is logged with its traceback and is exit status 1 too)."""
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:  # --help or a usage error, already printed
@@ -121,7 +124,11 @@ def main(argv: list[str]) -> int:
         return 1
     try:
         generate(args)
-    except (RecadError, OSError, RuntimeError) as exc:
+    except (RecadError, OSError, RuntimeError) as exc:  # RuntimeError: what bpy raises for a bad .blend
         print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # the command's boundary: a RECAD bug, logged with its traceback
+        log.exception("recad generate failed")
+        print(f"error: RECAD internal error ({type(exc).__name__}: {exc}); the traceback is above", file=sys.stderr)
         return 1
     return 0

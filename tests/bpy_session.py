@@ -215,3 +215,13 @@ class FakeLayout:
         return self
 
     row = column = lambda self, **kw: self
+
+
+def draw_panel(context) -> list:
+    """What the RECAD panel draws for `context` (its active object), as (kind, name) pairs."""
+    panel = bpy.types.VIEW3D_PT_recad
+    log: list = []
+    fake = type("Panel", (), {"layout": FakeLayout(log), "_draw_box": staticmethod(panel._draw_box),
+                              "_draw_result": staticmethod(panel._draw_result)})()
+    panel.draw(fake, context)
+    return log

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 import trimesh
-from bpy_session import (ROOT, USER, add_table, blender, bpy, clear_scene, extension_zip, installed,  # noqa: F401
+from bpy_session import (PKG, ROOT, USER, add_table, blender, bpy, clear_scene, extension_zip, installed,  # noqa: F401
                          package, results)
 
 
@@ -80,3 +80,21 @@ def test_python_dash_m_recad_blender_runs_the_same_command(installed, tmp_path):
                            str(tmp_path), "--no-preview"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads((tmp_path / "summary.json").read_text())["made"] == 2
+
+
+def test_a_recad_bug_is_logged_with_its_traceback_and_exit_status_1(blender, tmp_path, monkeypatch, caplog, capsys):
+    import importlib
+    import logging
+
+    generation = importlib.import_module(f"{PKG}.recad_blender.generation")
+
+    def broken(*args, **kwargs):
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(generation, "generate_random", broken)
+    with caplog.at_level(logging.ERROR, logger="recad"):
+        assert package().cli_main(["generate", "--out", str(tmp_path)]) == 1
+    assert "RECAD internal error (TypeError: a bug)" in capsys.readouterr().err
+    (record,) = [r for r in caplog.records if r.name == "recad"]
+    assert record.exc_info is not None
+    assert not (tmp_path / "summary.json").exists()

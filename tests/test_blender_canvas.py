@@ -11,12 +11,13 @@ import logging
 import os
 import shutil
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import trimesh
-from bpy_session import (PKG, add_box, add_table, blender, bpy, canvases, extension_zip, fill,  # noqa: F401
-                         inside, installed, package, paint_disc, results, uv_at, world_bounds)
+from bpy_session import (PKG, add_box, add_table, blender, bpy, canvases, draw_panel, extension_zip,  # noqa: F401
+                         fill, inside, installed, paint_disc, results, uv_at, world_bounds)
 
 #: Where the canvas may float above the face: outside the solid, yet on it to the eye.
 MOST_OFFSET = 1e-3 * 120
@@ -62,6 +63,9 @@ def test_edit_sketch_lays_a_paintable_canvas_on_the_sketch_face(blender):
     assert result.visible_get()  # the rest of the part stays in view around the canvas
     assert bpy.ops.recad.edit_sketch(extrusion=top.name) == {"FINISHED"}
     assert canvases() == [canvas]  # again: the same canvas
+    panel = draw_panel(SimpleNamespace(active_object=canvas))  # while painting, the panel shows its result
+    assert panel.count(("operator", "recad.apply_sketch_edit")) == 5
+    assert panel.count(("operator", "recad.finish_sketch_edit")) == 1  # Done, for the extrusion being painted
 
 
 def test_a_disc_painted_through_the_uv_map_is_cut_from_the_exported_part(blender, tmp_path):

@@ -7,8 +7,8 @@ import subprocess
 import sys
 import zipfile
 
-from bpy_session import (OPERATORS, PKG, USER, FakeLayout, add_table, blender, bpy, enabled, extension_zip,  # noqa: F401
-                         installed, package)
+from bpy_session import (OPERATORS, PKG, USER, add_table, blender, bpy, draw_panel, enabled,  # noqa: F401
+                         extension_zip, installed, package)
 
 
 
@@ -100,15 +100,6 @@ def test_saving_and_reloading_keeps_images_and_properties(blender, tmp_path):
         buf = np.empty(len(img.pixels), np.float32)
         img.pixels.foreach_get(buf)
         np.testing.assert_allclose(buf, pixels[img.name], atol=1 / 255)
-
-
-def draw_panel(context) -> list:
-    panel = bpy.types.VIEW3D_PT_recad
-    log: list = []
-    fake = type("Panel", (), {"layout": FakeLayout(log), "_draw_box": staticmethod(panel._draw_box),
-                              "_draw_result": staticmethod(panel._draw_result)})()
-    panel.draw(fake, context)
-    return log
 
 
 def test_the_panel_shows_the_active_box_and_the_result_extrusions(blender):

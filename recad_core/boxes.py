@@ -59,7 +59,7 @@ def frame_matrix(direction: Direction) -> np.ndarray:
 def _vec3(value, name: str) -> tuple[float, float, float]:
     vals = finite_floats(value, 3)
     if vals is None:
-        raise ValidationError(f"box {name} must be 3 finite numbers, got {value!r}")
+        raise ValidationError(f"box {name} must be 3 finite numbers, got {value!r:.60}")
     return vals
 
 

@@ -28,7 +28,7 @@ _MIN_SEGMENTS, _MAX_SEGMENTS = 8, 256
 def _pt(p, name: str) -> Point:
     xy = finite_floats(p, 2)
     if xy is None:
-        raise ValidationError(f"{name} must be a 2D point of finite numbers, got {p!r}")
+        raise ValidationError(f"{name} must be a 2D point of finite numbers, got {p!r:.60}")
     return xy
 
 
@@ -139,7 +139,7 @@ class Circle:
         object.__setattr__(self, "center", _pt(self.center, "circle center"))
         r = finite_float(self.radius)
         if r is None or r <= 0:
-            raise ValidationError(f"circle radius must be a positive number, got {self.radius!r}")
+            raise ValidationError(f"circle radius must be a positive number, got {self.radius!r:.30}")
         object.__setattr__(self, "radius", r)
 
     def points(self) -> np.ndarray:

@@ -26,10 +26,10 @@ class Normalization:
     def __post_init__(self) -> None:
         s = finite_float(self.scale)
         if s is None or s <= 0:
-            raise ValidationError(f"normalization scale must be positive, got {self.scale!r}")
+            raise ValidationError(f"normalization scale must be positive, got {self.scale!r:.30}")
         off = finite_floats(self.offset, 3)
         if off is None:
-            raise ValidationError(f"normalization offset must be 3 finite numbers, got {self.offset!r}")
+            raise ValidationError(f"normalization offset must be 3 finite numbers, got {self.offset!r:.60}")
         object.__setattr__(self, "scale", s)
         object.__setattr__(self, "offset", off)
 

@@ -45,7 +45,7 @@ def model_from_dict(data: dict) -> CADModel:
         raise ValidationError("not a RECAD model (missing \"format\": \"recad\")")
     version = data.get("version")
     if type(version) is not int or version != VERSION:
-        raise ValidationError(f"unsupported recad.json version {version!r} (this RECAD reads version {VERSION})")
+        raise ValidationError(f"unsupported recad.json version {version!r:.20} (this RECAD reads version {VERSION})")
     exts = data.get("extrusions")
     if not isinstance(exts, list):
         raise ValidationError("\"extrusions\" must be a list")

@@ -64,7 +64,7 @@ class Sketch:
         object.__setattr__(self, "profiles", tuple(self.profiles))
         frame = finite_floats(self.frame, 2)
         if frame is None or min(frame) <= 0:
-            raise ValidationError(f"sketch frame must be two positive sizes, got {self.frame!r}")
+            raise ValidationError(f"sketch frame must be two positive sizes, got {self.frame!r:.60}")
         w, h = frame
         object.__setattr__(self, "frame", (w, h))
         if self.profiles:

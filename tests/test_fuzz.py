@@ -182,7 +182,6 @@ def _deepcad_goods() -> list[Path]:
     return sorted(SAMPLES.glob("*.json"))
 
 
-@pytest.mark.slow
 @pytest.mark.skipif(not SAMPLES.is_dir(), reason="the DeepCAD samples in ../shared/data are not here")
 def test_import_deepcad_skips_every_mutated_file_and_imports_every_good_one(tmp_path, caplog, capsys):
     originals = _deepcad_goods()
@@ -211,8 +210,12 @@ def test_import_deepcad_skips_every_mutated_file_and_imports_every_good_one(tmp_
     assert {Path(n).with_suffix("").as_posix() for n in good_names} <= written
     for entry in skipped.values():
         assert entry["reason"], entry
-    for rel in written:  # what the importer writes, the loader reads back
-        recad_json.load(out / (rel + recad_json.SUFFIX))
+
+    # what the importer writes, even from a damaged file, `recad mesh` reads and builds or refuses
+    assert _run(["mesh", str(out), "--out", str(tmp_path / "meshes"), "--format", "stl"], caplog) == 0
+    summary = json.loads((tmp_path / "meshes" / "summary.json").read_text())
+    assert summary["total"] == len(written)
+    assert all(f["reason"] != "unreadable file" and f["detail"] for f in summary["failures"]), summary["failures"]
 
 
 def test_mesh_skips_every_mutated_recad_json_and_meshes_every_good_one(tmp_path, caplog, capsys):

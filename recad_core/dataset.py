@@ -101,7 +101,8 @@ def _piece_shares(pieces: Counter, key: str) -> dict:
 
 
 def dataset_stats(root: str | Path) -> dict:
-    """Counts, shares and histograms over every readable model under `root` (JSON-ready)."""
+    """Counts, shares and histograms over every readable model under `root` (JSON-ready).
+    The one-piece shares build every solid; a model that does not build is counted apart."""
     models, unreadable = 0, []
     per_model, ops, axes, loops_per_sketch = Counter(), Counter(), Counter(), Counter()
     circles, aspects, complexity, pieces = Counter(), Counter(), Counter(), Counter()
@@ -113,9 +114,10 @@ def dataset_stats(root: str | Path) -> dict:
         models += 1
         per_model[len(item)] += 1
         one = _one_piece(item)
-        if one is not None:  # counted once overall and once by extrusion count
+        if one is not None:
             pieces["all", one] += 1
-            pieces["multi" if len(item) > 1 else "single", one] += 1
+            if len(item) > 1:
+                pieces["multi", one] += 1
         for ext in item.extrusions:
             ops[ext.box.op.value] += 1
             axes[ext.box.direction.value] += 1

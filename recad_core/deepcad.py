@@ -174,11 +174,11 @@ def _height_range(entity: Field, plane: _Plane) -> tuple[float, float]:
 def _extrusions_of(entities: Field, entity: Field) -> list[SourceExtrusion]:
     start = entity.get("start_extent", {}).get("type").value
     if start != "ProfilePlaneStartDefinition":
-        raise ImportSkip("unsupported start extent", str(start))
+        raise ImportSkip("unsupported start extent", str(start)[:60])
     operation = entity["operation"].text()
     if operation not in _OPS:
         name = operation.replace("FeatureOperation", "").lower()
-        raise ImportSkip(f"unsupported operation: {name}")
+        raise ImportSkip(f"unsupported operation: {name[:40]}")
     by_sketch: dict[str, list[Profile]] = {}
     planes: dict[str, _Plane] = {}
     seen = set()

@@ -4,7 +4,8 @@ lists, truncated text, random bytes, deep nesting), mixes them in folders with g
 runs `recad data import-deepcad` and `recad mesh` on the folders through `cli.main`.
 
 Every file must be accounted for once (written, or skipped with a reason), every good file
-must still be imported or meshed, and the command must end normally with exit code 0.
+must still be imported or meshed, and the command must end normally with exit code 0. The
+box-layout reader (`recad generate --boxes`) and retrieval databases get the same treatment.
 """
 
 from __future__ import annotations
@@ -178,13 +179,9 @@ def _run(argv: list[str], caplog) -> int:
     return code
 
 
-def _deepcad_goods() -> list[Path]:
-    return sorted(SAMPLES.glob("*.json"))
-
-
 @pytest.mark.skipif(not SAMPLES.is_dir(), reason="the DeepCAD samples in ../shared/data are not here")
 def test_import_deepcad_skips_every_mutated_file_and_imports_every_good_one(tmp_path, caplog, capsys):
-    originals = _deepcad_goods()
+    originals = sorted(SAMPLES.glob("*.json"))
     clean = tmp_path / "clean"
     assert _run(["data", "import-deepcad", str(SAMPLES), "--out", str(clean)], caplog) == 0
     importable = [p for p in originals if (clean / (p.stem + recad_json.SUFFIX)).is_file()]
@@ -210,6 +207,7 @@ def test_import_deepcad_skips_every_mutated_file_and_imports_every_good_one(tmp_
     assert {Path(n).with_suffix("").as_posix() for n in good_names} <= written
     for entry in skipped.values():
         assert entry["reason"], entry
+    assert {"unreadable file", "malformed file"} <= report["skipped"].keys()  # both checks were reached
 
     # what the importer writes, even from a damaged file, `recad mesh` reads and builds or refuses
     assert _run(["mesh", str(out), "--out", str(tmp_path / "meshes"), "--format", "stl"], caplog) == 0

@@ -104,7 +104,8 @@ def start_painting(context, canvas) -> None:
     paint = context.scene.tool_settings.image_paint
     paint.mode = "IMAGE"
     paint.canvas = canvas.recad.sketch
-    colours = paint.unified_paint_settings
+    # Blender 5.0 keeps the unified colours per paint mode; before, one set in the tool settings
+    colours = getattr(paint, "unified_paint_settings", None) or context.scene.tool_settings.unified_paint_settings
     colours.use_unified_color = True
     colours.color = (1.0, 1.0, 1.0)
     colours.secondary_color = (0.0, 0.0, 0.0)

@@ -121,7 +121,7 @@ def decode(data: dict) -> np.ndarray:
     if not isinstance(data, dict) or not {"shape", "bits"} <= data.keys():
         raise ValidationError(f"raster text is malformed: expected an object with shape and bits, got {data!r:.60}")
     shape = data["shape"]
-    if (not isinstance(shape, list) or len(shape) != 2
+    if (not isinstance(shape, (list, tuple)) or len(shape) != 2
             or not all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and s > 0 for s in shape)):
         raise ValidationError(f"raster shape must be two positive sizes, got {shape!r:.60}")
     count = shape[0] * shape[1]

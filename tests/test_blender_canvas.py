@@ -30,6 +30,17 @@ def table_top():
     return result, next(c for c in result.children if c.recad.order == 0)
 
 
+def result_mesh(result) -> trimesh.Trimesh:
+    """The result object's mesh in world space."""
+    result.data.calc_loop_triangles()
+    verts = np.empty(len(result.data.vertices) * 3)
+    result.data.vertices.foreach_get("co", verts)
+    tris = np.empty(len(result.data.loop_triangles) * 3, np.int64)
+    result.data.loop_triangles.foreach_get("vertices", tris)
+    mesh = trimesh.Trimesh(verts.reshape(-1, 3), tris.reshape(-1, 3), process=False)
+    return mesh.apply_transform(np.array(result.matrix_world))
+
+
 def world(obj, point) -> np.ndarray:
     return (np.array(obj.matrix_world) @ np.append(point, 1.0))[:3]
 
@@ -90,6 +101,31 @@ def test_a_disc_painted_through_the_uv_map_is_cut_from_the_exported_part(blender
                  world(result, (100.0, 60.0, 72.5)), world(result, (10.0, 70.0, 72.5))]
     assert not inside(mesh, inside_disc).any()
     assert inside(mesh, untouched).all()
+
+
+@pytest.mark.parametrize("direction", ["X", "Y", "Z"])
+def test_on_every_direction_a_stroke_cuts_the_part_where_it_was_painted_never_mirrored(blender, direction):
+    axis = "XYZ".index(direction)
+    size = np.array([3.0, 2.0, 2.5])
+    add_box((0.0, 0.0, 0.0), tuple(size), direction=direction)
+    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
+    (result,) = results()
+    (extrusion,) = result.children
+    assert bpy.ops.recad.edit_sketch(extrusion=extrusion.name) == {"FINISHED"}
+    (canvas,) = canvases()
+    image = extrusion.recad.sketch
+    fill(image, 1.0)
+    p = np.zeros(3)
+    p[axis] = size[axis] / 2  # on the +direction face ...
+    across = [a for a in range(3) if a != axis]
+    p[across] = 0.25 * size[across]  # ... off its centre in both face directions
+    paint_disc(image, uv_at(canvas, p), 0.15 * max(image.size), 0.0)
+    assert bpy.ops.recad.apply_sketch_edit() == {"FINISHED"}
+    mesh = result_mesh(result)
+    below = -0.25 * size[axis] * np.eye(3)[axis]
+    mirrored = [p * np.where(np.arange(3) == a, -1.0, 1.0) for a in across] + [p * np.where(np.arange(3) == axis, 1, -1)]
+    assert not inside(mesh, [p + below]).any()
+    assert inside(mesh, [m + below for m in mirrored]).all()
 
 
 def test_a_circle_painted_on_a_two_to_one_face_comes_back_round(blender):

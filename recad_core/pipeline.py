@@ -221,7 +221,7 @@ class RecadPipeline:
 
     # --- generation ---------------------------------------------------------------------
 
-    def check(self, sampling: Sampling, conditioning: Conditioning) -> None:
+    def check_options(self, sampling: Sampling, conditioning: Conditioning) -> None:
         """Raise a ValidationError when this model cannot sample with these options."""
         if sampling.device != self.device:
             raise ValidationError(f"the options ask for device {sampling.device}, the pipeline is loaded on "
@@ -251,7 +251,7 @@ class RecadPipeline:
         and kinds of extrusions are given; `conditioning` gives their number only (the kinds
         are drawn from the training parts with that many), or the boxes (only sketches are
         sampled), or a partial model whose extrusions are kept and added to."""
-        self.check(sampling, conditioning)
+        self.check_options(sampling, conditioning)
         results: list[Generated] = []
         for first in range(start, start + count, sampling.batch_size):
             indices = list(range(first, min(first + sampling.batch_size, start + count)))

@@ -114,7 +114,7 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
         raise ValidationError(f"unknown output format {fmt!r}; choose one of {', '.join(OUTPUT_FORMATS)}")
     if count < 1:
         raise ValidationError("count must be at least 1")
-    pipeline.check(sampling, conditioning)  # bad options fail here, before anything is written
+    pipeline.check_options(sampling, conditioning)  # bad options fail here, before anything is written
     out = Path(out)
     options = run_options(count=count, seed=seed, fmt=fmt, sampling=sampling, conditioning=conditioning)
     progress_path = out / PROGRESS_FILE

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from .. import defaults
-from .shared import add_json_option, add_model_options, load_pipeline, positive_int, sampling_of, write_json
+from ..options import Sampling
+from .shared import add_json_option, add_model_options, load_pipeline, positive_int, write_json
 
 
 def _steps_list(text: str) -> tuple[int, ...]:
@@ -31,13 +32,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                    help=f"models per batch ({defaults.BATCH_SIZE})")
     add_json_option(p)
     add_model_options(p)
-    p.set_defaults(run=run, sampler=defaults.SAMPLER, mode=defaults.MODE)
+    p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..bench import bench_generate, format_bench_generate
 
-    result = bench_generate(load_pipeline(args), count=args.count, seed=args.seed, sampling=sampling_of(args),
+    sampling = Sampling(steps=args.steps, batch_size=args.batch_size, device=args.device)
+    result = bench_generate(load_pipeline(args), count=args.count, seed=args.seed, sampling=sampling,
                             steps_list=args.steps_list)
     print(format_bench_generate(result), end="")
     write_json(args.json, result)

@@ -48,8 +48,11 @@ class SourceExtrusion:
 
 def _clip_profiles(profiles, lo: np.ndarray, hi: np.ndarray) -> list[Profile]:
     """Profiles cut to the face rectangle lo..hi (u, v); arcs cut this way become polygons."""
-    regions = [CrossSection(p.polygons(), FillRule.EvenOdd) for p in profiles]
-    rect = CrossSection.square((hi[0] - lo[0], hi[1] - lo[1])).translate((lo[0], lo[1]))
+    try:
+        regions = [CrossSection(p.polygons(), FillRule.EvenOdd) for p in profiles]
+        rect = CrossSection.square((hi[0] - lo[0], hi[1] - lo[1])).translate((lo[0], lo[1]))
+    except RuntimeError as exc:  # Clipper's "Values exceed permitted range": beyond about 2e10
+        raise ValidationError(f"cut profiles reach beyond the range they can be clipped in ({exc})") from None
     return polygon_profiles(CrossSection.batch_boolean(regions, OpType.Add) ^ rect)
 
 

@@ -217,6 +217,15 @@ def test_bad_values_of_the_right_type_are_invalid_geometry_with_the_reason():
     assert (info.value.reason, "radius must be a positive number" in info.value.detail) == ("invalid sketch geometry", True)
 
 
+def test_a_cut_reaching_beyond_the_clippers_range_is_skipped_not_crashed_on():
+    data = _file({"S": (_transform(), {"P": [_rect_loop(0, 0, 1, 1)]}),
+                  "C": (_transform(), {"Q": [_rect_loop(-1e12, 0.25, 1e12, 0.75)]})},
+                 [_extrude([("S", "P")]), _extrude([("C", "Q")], op="CutFeatureOperation")])
+    with pytest.raises(ImportSkip) as info:
+        import_model(data)
+    assert info.value.reason == "degenerate extrusion" and "clipped" in info.value.detail
+
+
 def test_a_folder_import_skips_bad_files_naming_file_and_field_and_imports_the_rest(tmp_path):
     src = tmp_path / "src"
     src.mkdir()

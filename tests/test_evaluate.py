@@ -196,3 +196,17 @@ def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, on
     row = json.loads(out.read_text())["tables"][0]["rows"][0]
     assert row["method"] == "RECAD (retrieval, 1 steps)" and row["models"] == 4
     assert row["Valid"] == pytest.approx(100 * summary["valid"] / 4)
+
+
+def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, capsys, one_torch_thread):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "evaluate", "--count", "10", "--n-ref", "6", "--runs", "2", "--points", "100",
+                 "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "evaluation protocol: 10 generated vs 6 references" in text and "hardware:" in text
+    result = json.loads(out.read_text())
+    assert (result["generated"], result["reference"], len(result["runs"])) == (10, 6, 2)
+    assert result["protocol"]["points"] == 100 and result["hardware"]["torch_threads"] == 1
+    for run in result["runs"]:
+        assert run["exact_pairs"] <= run["all_pairs"] == 10 * 6
+        assert {"sampling", "fields", "estimates", "exact", "total"} <= run.keys()

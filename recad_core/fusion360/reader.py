@@ -110,7 +110,7 @@ class SketchSpec:
 
 @dataclass(frozen=True)
 class ExtrudeSpec:
-    sketch: int  # index into ModelSpec.sketches
+    sketches: tuple[int, ...]  # indexes into ModelSpec.sketches
     amount: float
     both: bool
     mode: str  # one of MODES
@@ -204,7 +204,7 @@ class _ModelReader:
         self.sketches: list[SketchSpec] = []
         self.extrudes: list[ExtrudeSpec] = []
         self.names: dict[str, int] = {}  # `with BuildSketch(...) as sk` -> sketch index
-        self.pending: int | None = None  # the sketch a plain extrude() takes
+        self.pending: list[int] = []  # the sketches a plain extrude() takes (build123d's pending faces)
 
     def reject(self, node: ast.AST, construct: str | None = None):
         raise Rejected(construct or construct_name(node), node, self.lines)
@@ -332,9 +332,9 @@ class _ModelReader:
                 faces = self.sketch(stmt.body)
                 self.sketches.append(SketchSpec(origin, x_dir, z_dir, tuple(faces), stmt.lineno,
                                                 self.comments(stmt.lineno)))
-                self.pending = len(self.sketches) - 1
+                self.pending.append(len(self.sketches) - 1)
                 if alias is not None:
-                    self.names[alias] = self.pending
+                    self.names[alias] = len(self.sketches) - 1
             else:
                 self.extrude(self.call(stmt, ("extrude",))[1])
 
@@ -356,16 +356,16 @@ class _ModelReader:
             if not (isinstance(ref, ast.Attribute) and ref.attr == "sketch" and isinstance(ref.value, ast.Name)
                     and ref.value.id in self.names):
                 self.reject(ref, f"extrude of {construct_name(ref)}")
-            sketch = self.names[ref.value.id]
+            sketches = (self.names[ref.value.id],)
         else:
-            if self.pending is None:
+            if not self.pending:
                 self.reject(call, "extrude without a pending sketch")
-            sketch = self.pending
-            self.pending = None  # build123d consumes the pending faces
+            sketches = tuple(self.pending)
+            self.pending = []  # build123d consumes the pending faces of every sketch since the last extrude
         if "amount" not in args:
             self.reject(call, "extrude without amount")
         self.extrudes.append(ExtrudeSpec(
-            sketch, self.number(args["amount"]),
+            sketches, self.number(args["amount"]),
             self.boolean(args["both"]) if "both" in args else False,
             self.enum(args["mode"], "Mode", MODES) if "mode" in args else "ADD",
             self.number(args["taper"]) if "taper" in args else 0.0,

@@ -11,10 +11,12 @@ What each construct means, as build123d defines it:
   curves.CHORD_TOLERANCE of the curve's size (a sketch is at least that large, and the
   vector loops are drawn at that tolerance of their sketch).
 * `make_face()` turns one BuildLine's edges, chained end to start, into a face that adds
-  to the sketch; `make_face(mode=Mode.SUBTRACT)` cuts that face out of every face before it.
+  to the sketch (a BuildLine holding several closed loops is one Fusion profile: the largest
+  loop with the others as its holes); `make_face(mode=Mode.SUBTRACT)` cuts that face out of every face before it.
   The result is kept as vector profiles (a cut inside one face becomes its hole); only a cut
   that crosses a face's outline leaves polygons of the Boolean region.
-* `extrude(amount)` runs along the plane normal (a negative amount the other way);
+* `extrude(amount)` extrudes the faces of every sketch since the previous extrude (build123d's
+  pending faces), each along its plane normal (a negative amount the other way);
   `both=True` runs `amount` to each side; consecutive extrudes of one sketch with one mode
   (TwoSides) are one extrusion over both ranges; `Mode.SUBTRACT` is a cut. A taper and
   `Mode.INTERSECT` have no RECAD form.
@@ -31,7 +33,7 @@ from manifold3d import CrossSection, FillRule
 from ..boxes import Direction, Op
 from ..contours import polygon_profiles
 from ..curves import CHORD_TOLERANCE, Arc, Circle, Curve, Line, Loop, Profile
-from ..deepcad import AXIS_ALIGNED_DOT, _chain as chain_loop
+from ..deepcad import AXIS_ALIGNED_DOT, CHAIN_TOLERANCE, _chain as chain_loop
 from ..errors import ImportSkip, ValidationError
 from ..model import CADModel
 from ..normalize import SourceExtrusion, normalized_model
@@ -135,14 +137,70 @@ def _curves(spec, plane: _Plane, line: int) -> list[Curve]:
                      closed=False)
 
 
-def _loop(face: FaceSpec, plane: _Plane) -> Loop:
+def _components(curves: list[Curve]) -> list[list[Curve]]:
+    """The curves grouped into chains that share end points (a circle is a group of its
+    own), after dropping dangling curves (an end no other curve meets: a seam or a stray
+    construction edge of the profile) until none is left."""
+    ends = np.array([p for c in curves for p in ((c.center, c.center) if isinstance(c, Circle) else (c.start, c.end))])
+    tol = CHAIN_TOLERANCE * max(float(np.ptp(ends, axis=0).max()), 1e-12)
+    near = np.linalg.norm(ends[:, None, :] - ends[None, :, :], axis=2) <= tol
+    np.fill_diagonal(near, False)
+    curve_of = np.arange(len(ends)) // 2
+    circle = np.array([isinstance(c, Circle) for c in curves])
+    near &= ~circle[curve_of][:, None] & ~circle[curve_of][None, :]
+    alive = np.ones(len(curves), bool)
+    while True:
+        meets = (near & alive[curve_of][None, :]).any(axis=1)
+        dangling = alive & ~circle & ~(meets[0::2] & meets[1::2])
+        if not dangling.any():
+            break
+        alive &= ~dangling
+    label = list(range(len(curves)))
+
+    def root(i: int) -> int:
+        while label[i] != i:
+            label[i] = label[label[i]]
+            i = label[i]
+        return i
+
+    for a, b in zip(*np.nonzero(near)):
+        if alive[curve_of[a]] and alive[curve_of[b]]:
+            label[root(curve_of[a])] = root(curve_of[b])
+    groups: dict[int, list[Curve]] = {}
+    for i, c in enumerate(curves):
+        if alive[i]:
+            groups.setdefault(root(i), []).append(c)
+    return list(groups.values())
+
+
+def _area(loop: Loop) -> float:
+    return _section(loop).area()
+
+
+def _face(face: FaceSpec, plane: _Plane) -> Profile:
+    """One face's region: its loop, or, when one BuildLine holds several closed loops (the
+    outer and inner loops of one Fusion profile) or dangling curves, the largest closed loop
+    with the others as holes."""
     curves = [c for spec in face.curves for c in _curves(spec, plane, face.line)]
     if not curves:
         raise ImportSkip("empty sketch loop", f"line {face.line}")
     try:
-        return chain_loop(curves)
+        return Profile(chain_loop(curves))
+    except ImportSkip as skip:
+        groups = _components(curves)
+        if len(groups) == 1 and len(groups[0]) == len(curves):
+            raise ImportSkip(skip.reason, f"line {face.line}: {skip.detail}") from None
+    if not groups:
+        raise ImportSkip("open sketch loop", f"line {face.line}: every curve has a free end")
+    try:
+        loops = sorted((chain_loop(g) for g in groups), key=_area, reverse=True)
     except ImportSkip as skip:
         raise ImportSkip(skip.reason, f"line {face.line}: {skip.detail}") from None
+    outer = _section(loops[0])
+    for hole in loops[1:]:
+        if (outer ^ _section(hole)).area() < (1.0 - AREA_SLACK) * _area(hole):
+            raise ImportSkip("malformed sketch loop", f"line {face.line}: one BuildLine holds loops that do not nest")
+    return Profile(loops[0], tuple(loops[1:]))
 
 
 def _section(loop: Loop) -> CrossSection:
@@ -187,16 +245,19 @@ def _cut(profiles: list[Profile], loop: Loop) -> list[Profile]:
 def sketch_profiles(sketch: SketchSpec, plane: _Plane) -> tuple[list[Profile], bool]:
     """The sketch's material as profiles in world (u, v), and whether they had to become
     polygons (a cut crossing a face's outline)."""
-    faces = [(_loop(f, plane), f.subtract) for f in sketch.faces]
+    faces = [(_face(f, plane), f.subtract) for f in sketch.faces]
     profiles: list[Profile] = []
     try:
-        for loop, subtract in faces:
-            profiles = _cut(profiles, loop) if subtract else profiles + [Profile(loop)]
+        for face, subtract in faces:
+            if subtract and face.holes:
+                raise _Crossing  # a cut with holes: only the Boolean region says what is left
+            profiles = _cut(profiles, face.outer) if subtract else profiles + [face]
         polygons = False
     except _Crossing:
         region = CrossSection()
-        for loop, subtract in faces:
-            region = region - _section(loop) if subtract else region + _section(loop)
+        for face, subtract in faces:
+            section = CrossSection(face.polygons(), FillRule.EvenOdd)
+            region = region - section if subtract else region + section
         profiles, polygons = polygon_profiles(region), True
     if not profiles:
         raise ImportSkip("empty sketch", f"line {sketch.line}: its cuts remove every face")
@@ -227,26 +288,26 @@ def source_extrusions(model: ModelSpec) -> tuple[list[SourceExtrusion], list[dic
     # consecutive extrudes of one sketch with one mode are one extrusion (TwoSides)
     groups: list[list] = []
     for e in model.extrudes:
-        if groups and groups[-1][0].sketch == e.sketch and groups[-1][0].mode == e.mode:
+        if groups and groups[-1][0].sketches == e.sketches and groups[-1][0].mode == e.mode:
             groups[-1].append(e)
         else:
             groups.append([e])
     built: dict[int, tuple[_Plane, list[Profile]]] = {}
     raws, features, polygonized = [], [], 0
     for group in groups:
-        index = group[0].sketch
-        if index not in built:
-            plane = _Plane(model.sketches[index])
-            profiles, polygons = sketch_profiles(model.sketches[index], plane)
-            built[index] = plane, profiles
-            polygonized += polygons
-        plane, profiles = built[index]
-        ranges = [plane.height(e.amount, e.both) for e in group]
-        height = (min(r[0] for r in ranges), max(r[1] for r in ranges))
-        op = Op.SUBTRACT if group[0].mode == "SUBTRACT" else Op.UNION
-        raws.append(SourceExtrusion(plane.direction, op, tuple(profiles), height))
-        features.append({**_feature(model.sketches[index], group[0].comments), "op": op.value,
-                         "lines": [e.line for e in group]})
+        for index in group[0].sketches:  # a plain extrude takes every sketch since the last one
+            if index not in built:
+                plane = _Plane(model.sketches[index])
+                profiles, polygons = sketch_profiles(model.sketches[index], plane)
+                built[index] = plane, profiles
+                polygonized += polygons
+            plane, profiles = built[index]
+            ranges = [plane.height(e.amount, e.both) for e in group]
+            height = (min(r[0] for r in ranges), max(r[1] for r in ranges))
+            op = Op.SUBTRACT if group[0].mode == "SUBTRACT" else Op.UNION
+            raws.append(SourceExtrusion(plane.direction, op, tuple(profiles), height))
+            features.append({**_feature(model.sketches[index], group[0].comments), "op": op.value,
+                             "lines": [e.line for e in group]})
     return raws, features, polygonized
 
 

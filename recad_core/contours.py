@@ -7,6 +7,12 @@ an area) and grow the result back by that half (sub)pixel with mitred corners: a
 raster then gives exactly the unit square, and any axis-aligned pixel edge lands exactly
 where it is in the image. Holes are traced the same way, as regions of their own (from the
 material's side their corners would be cut), and every outline is grown as its own region.
+
+Material is 8-connected: two pixels that touch only at a corner belong together. Traced
+outlines meet there in a single point, and so can two outlines that Douglas-Peucker
+simplified; an extrusion turns such a point into an edge shared by four faces (a pinch no
+mesh tool accepts), so every point that the outlines pass through twice is joined by a
+small square turned 45 degrees: a neck of a third of a pixel.
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ from .curves import Line, Loop, Profile
 DEFAULT_EPSILON_PX = 0.75
 #: Material islands and holes smaller than this (pixels at 32x32, scaled with resolution) are specks.
 DEFAULT_MIN_AREA_PX_32 = 2.0
+#: Half-diagonal (pixels) of the turned square that joins outlines touching at a point: the
+#: neck is sqrt(2) times as wide (0.35 px), and it adds at most 1/8 pixel of area.
+_NECK_PX = 0.25
 
 
 def remove_specks(raster: np.ndarray, min_area_px: float) -> np.ndarray:
@@ -36,6 +45,16 @@ def remove_specks(raster: np.ndarray, min_area_px: float) -> np.ndarray:
     small = [k for k in range(1, n) if k != border and stats[k, cv2.CC_STAT_AREA] < min_area_px]
     img[np.isin(labels[1:-1, 1:-1], small)] = 1
     return img.astype(bool)
+
+
+def _pinches(material: CrossSection) -> np.ndarray:
+    """The points (unit coordinates) that two outlines of the material, or one outline
+    twice, pass through: pixels touching at a corner, or simplified outlines meeting."""
+    polys = material.to_polygons()
+    if not polys:
+        return np.zeros((0, 2))
+    points, counts = np.unique(np.concatenate(polys), axis=0, return_counts=True)
+    return points[counts > 1]
 
 
 def _polygon_to_profile_loop(poly: np.ndarray) -> Loop:
@@ -80,9 +99,16 @@ def extract_cross_section(raster: np.ndarray, epsilon_px: float = DEFAULT_EPSILO
     up = np.pad(np.repeat(np.repeat(clean.astype(np.uint8), 2, axis=0), 2, axis=1), 1)
     # Holes are traced as regions of their own (the 4-connected background components that do
     # not reach the border): traced from the material's side, a hole's border cuts its
-    # corners diagonally and the hole comes back too small.
-    _, labels = cv2.connectedComponents(1 - up, connectivity=4)
-    holes = ((labels != labels[0, 0]) & (up == 0)).astype(np.uint8)
+    # corners diagonally and the hole comes back too small. Each is traced alone, so two holes
+    # that touch at a corner stay two (traced together, findContours would bridge them).
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(1 - up, connectivity=4)
+    hole_outlines = []
+    for k in range(1, count):  # label 0 is the material
+        if k == labels[0, 0]:
+            continue
+        x, y, w, h = stats[k, :4]
+        hole = np.pad((labels[y:y + h, x:x + w] == k).astype(np.uint8), 1)
+        hole_outlines += [c + (x - 1, y - 1) for c in _outer_outlines(hole, 2.0 * epsilon_px)]
 
     def to_unit(c: np.ndarray) -> np.ndarray:
         # upsampled pixel-centre index k (after the 1-pixel pad) -> raster coordinate (k - 1 + 0.5) / 2
@@ -92,12 +118,17 @@ def extract_cross_section(raster: np.ndarray, epsilon_px: float = DEFAULT_EPSILO
     # Each outline (material or hole, at any depth), grown back by half a subpixel, is its
     # region filled; they nest, so the even-odd fill of all of them is the material.
     grown = []
-    for outline in _outer_outlines(up, 2.0 * epsilon_px) + _outer_outlines(holes, 2.0 * epsilon_px):
+    for outline in _outer_outlines(up, 2.0 * epsilon_px) + hole_outlines:
         filled = CrossSection([to_unit(outline)], FillRule.EvenOdd).offset(0.25 / n, JoinType.Miter, 2.0)
         grown += filled.to_polygons()
     if not grown:
         return CrossSection()
-    return CrossSection(grown, FillRule.EvenOdd) ^ CrossSection.square((1.0, 1.0))
+    material = CrossSection(grown, FillRule.EvenOdd)
+    pinches = _pinches(material)
+    if len(pinches):
+        diamond = (_NECK_PX / n) * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+        material = material + CrossSection([p + diamond for p in pinches])
+    return material ^ CrossSection.square((1.0, 1.0))
 
 
 def polygon_profiles(region: CrossSection) -> list[Profile]:

@@ -1,9 +1,28 @@
 """Where sketches become solids: sketch -> CrossSection on the box face -> prism over
 the box's height -> ordered Booleans -> one watertight manifold.
 
-`build_solid` never raises for bad geometry: an invalid model comes back with a reason.
-manifold3d's `status()` only reports construction errors, so emptiness and volume are
-checked after every Boolean as well.
+`build_solid` returns an invalid model with a reason instead of raising: manifold3d reports
+no error for geometry it cannot make sense of (its `status()` only covers construction), so
+emptiness and volume are checked after every Boolean. Exceptions are RECAD bugs and surface.
+
+Why the prisms are cleaned before the Booleans (issue 10): manifold3d's Booleans are exact,
+with a symbolic perturbation that merges faces which coincide *exactly* (a union of two
+boxes sharing a face is one box). Planes that a CAD model means to share but that come out
+1e-16 apart (the same coordinate reached through two sketch frames) are kept as two sheets
+instead, and so are outlines of one sketch that meet along a seam sampled twice. Such a
+part is a manifold to manifold3d, but once its mesh is exported (float32 in STL) and
+coincident vertices are welded, the sheets fall onto each other and leave edges with four
+or more faces. So, in `extrusion_solid`:
+
+- every prism vertex is snapped to a grid of GRID normalized units: coordinates that agree
+  to within the grid become identical, and manifold3d's perturbation merges them;
+- a sketch's material is closed on its face (grown and shrunk back by CLOSE), so that
+  seams, gaps and slivers thinner than 2 * CLOSE between its regions fill in;
+- every prism carries GRID as its manifold3d tolerance, so each Boolean collapses the edges
+  shorter than the grid that it creates where nearly coincident faces cross.
+
+Solids that touch only along an edge by design (two cubes sharing an edge) stay pinched: no
+tolerance tells merged from apart there, and `validity.check_part` reports them.
 """
 
 from __future__ import annotations
@@ -12,7 +31,7 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
-from manifold3d import CrossSection, FillRule, Manifold, OpType
+from manifold3d import CrossSection, FillRule, JoinType, Manifold, OpType
 
 from .boxes import ExtrusionBox, Op, frame_matrix
 from .contours import extract_cross_section
@@ -21,6 +40,17 @@ from .sketch import Sketch
 
 #: Smallest volume (normalized units, the model spans [-1, 1]^3) a valid solid may have.
 MIN_VOLUME = 1e-9
+#: Grid (normalized units) every prism vertex is snapped to, and the solids' tolerance:
+#: 2^-20, about a millionth of the model's half-size. A power of two keeps every grid point
+#: of [-1, 1] exact in float32, the precision STL stores. Finer grids leave vertices that
+#: the read-back weld (1e-8) merges once a part is written in source units: on the DeepCAD
+#: samples with --denormalize, 2^-22 and 2^-24 leave 7 and 20 of 296 parts non-manifold
+#: where 2^-20 leaves 3 (the pinched designs).
+GRID = 2.0**-20
+#: A sketch's material is grown and shrunk back by this much (normalized units of its
+#: face): gaps and slivers between its regions thinner than twice this fill in. Two grid
+#: steps, so that outlines the snap would make touch are merged first.
+CLOSE = 2.0 * GRID
 
 
 class LoopSource(str, enum.Enum):
@@ -38,26 +68,41 @@ def unit_cross_section(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> 
     return extract_cross_section(sketch.finest_raster)
 
 
-#: Unit-square coordinates this close to 0 or 1 are on the face's border (Clipper's precision).
-_BORDER_SNAP = 1e-7
+def snap(points: np.ndarray) -> np.ndarray:
+    """Coordinates rounded to the nearest multiple of GRID."""
+    return np.round(points / GRID) * GRID
+
+
+def face_section(box: ExtrusionBox, section: CrossSection) -> CrossSection:
+    """A unit-square section mapped onto the box face (world u, v) and closed by CLOSE.
+
+    The map is t -> lo * (1 - t) + hi * t, exact at t = 0 and 1, so a full sketch covers
+    exactly the face (Clipper's rounding of t, about 1e-8, is undone by the snap to the
+    grid). The closing uses mitred joins, which give back every corner of an outline;
+    round joins would add arcs of vertices closer than the grid (measured: 290 instead of
+    293 of the 296 DeepCAD samples valid, and 287 in source units)."""
+    u0, u1, v0, v1 = box.face_bounds
+    lo, hi = np.array([u0, v0]), np.array([u1, v1])
+
+    def place(t: np.ndarray) -> np.ndarray:
+        return lo * (1.0 - t) + hi * t
+
+    return section.warp_batch(place).offset(CLOSE, JoinType.Miter).offset(-CLOSE, JoinType.Miter)
 
 
 def extrusion_solid(box: ExtrusionBox, section: CrossSection) -> Manifold:
-    """Prism of a unit-square section mapped onto the box face, over the box's height.
-
-    The unit prism is mapped with t -> lo * (1 - t) + hi * t, exact at t = 0 and 1, so a
-    full sketch gives exactly the box and extrusions that share a face touch exactly (no
-    sliver gap that would leave them as two pieces)."""
-    u0, u1, v0, v1 = box.face_bounds
+    """Prism of a unit-square section on the box face, over the box's height, with its
+    vertices on the GRID and GRID as its tolerance, so extrusions that share a face or a
+    plane share it exactly (no sliver gap that would leave them as two sheets)."""
     h0, h1 = box.height_range
-    lo, hi = np.array([u0, v0, h0]), np.array([u1, v1, h1])
 
-    def place(t: np.ndarray) -> np.ndarray:
-        t = np.where(np.abs(t) < _BORDER_SNAP, 0.0, np.where(np.abs(t - 1.0) < _BORDER_SNAP, 1.0, t))
-        return lo * (1.0 - t) + hi * t
+    def lift(p: np.ndarray) -> np.ndarray:
+        out = p.copy()
+        out[:, 2] = h0 * (1.0 - p[:, 2]) + h1 * p[:, 2]
+        return snap(out)
 
-    prism = Manifold.extrude(section, 1.0).warp_batch(place)
-    return prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))]))
+    prism = Manifold.extrude(face_section(box, section), 1.0).warp_batch(lift)
+    return prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))])).set_tolerance(GRID)
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,21 +132,24 @@ def _problem(solid: Manifold) -> str | None:
 
 
 def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
-    """Build the model's Booleans in order; every failure is a reason, not an exception."""
-    try:
-        result: Manifold | None = None
-        for i, ext in enumerate(model.extrusions):
-            section = unit_cross_section(ext.sketch, LoopSource(source))
-            if section.is_empty() or section.area() <= 0:
-                return Solid(None, "empty sketch", f"extrusion {i}")
-            prism = extrusion_solid(ext.box, section)
-            if ext.box.op is Op.UNION:
-                result = prism if result is None else result + prism
-            else:
-                result = result - prism
-            reason = _problem(result)
-            if reason:
-                return Solid(None, reason, f"after extrusion {i} ({ext.box.op.value})")
-        return Solid(result)
-    except Exception as exc:  # manifold3d / OpenCV raise plain RuntimeErrors on bad input
-        return Solid(None, "geometry error", f"{type(exc).__name__}: {exc}")
+    """Build the model's Booleans in order; bad geometry is a reason, not an exception.
+
+    Nothing is caught: a validated model keeps every coordinate in the unit square and
+    [-1, 1]^3, where Clipper2 and manifold3d do not raise (Clipper2's only error for
+    in-memory input, "Values exceed permitted range", needs coordinates near 1e18)."""
+    result: Manifold | None = None
+    for i, ext in enumerate(model.extrusions):
+        section = unit_cross_section(ext.sketch, LoopSource(source))
+        if section.is_empty() or section.area() <= 0:
+            return Solid(None, "empty sketch", f"extrusion {i}")
+        prism = extrusion_solid(ext.box, section)
+        if prism.is_empty():
+            return Solid(None, "empty sketch", f"extrusion {i}: thinner than the grid on its face")
+        if ext.box.op is Op.UNION:
+            result = prism if result is None else result + prism
+        else:
+            result = result - prism
+        reason = _problem(result)
+        if reason:
+            return Solid(None, reason, f"after extrusion {i} ({ext.box.op.value})")
+    return Solid(result)

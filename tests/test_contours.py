@@ -224,3 +224,41 @@ def test_one_pixel_wall_and_one_pixel_slot_are_kept_exactly():
     (p,) = extract_profiles(slot)
     assert len(p.holes) == 1
     assert extract_cross_section(slot).area() == pytest.approx((28**2 - 20) / 1024, abs=1e-12)
+
+
+# --- outlines that touch at a point -------------------------------------------------------
+
+def outline_points(section):
+    return np.concatenate(section.to_polygons())
+
+
+def test_pixels_touching_at_a_corner_are_joined_by_a_neck():
+    # 8-connected material: one region, not two squares meeting in a point (a pinch)
+    r = blank()
+    r[10, 10] = r[11, 11] = True
+    section = extract_cross_section(r)
+    assert len(section.decompose()) == 1
+    _, counts = np.unique(outline_points(section), axis=0, return_counts=True)
+    assert (counts == 1).all()
+    # the neck is a square turned 45 degrees, half-diagonal 1/4 px, half of it on empty pixels
+    assert section.area() * 32**2 == pytest.approx(2 + 1 / 16)
+
+
+def test_holes_touching_at_a_corner_stay_two_holes_with_material_between():
+    r = blank()
+    r[8:24, 8:24] = True
+    r[12:16, 12:16] = False
+    r[16:20, 16:20] = False
+    (profile,) = extract_profiles(r)
+    assert len(profile.holes) == 2
+    assert extract_cross_section(r).area() * 32**2 == pytest.approx(16 * 16 - 2 * 16 + 1 / 16)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_noise_never_leaves_outlines_through_one_point_twice(seed):
+    rng = np.random.default_rng(seed)
+    r = rng.random((32, 32)) < rng.uniform(0.05, 0.95)
+    section = extract_cross_section(r)
+    if not section.is_empty():
+        _, counts = np.unique(outline_points(section), axis=0, return_counts=True)
+        assert (counts == 1).all()

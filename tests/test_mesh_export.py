@@ -1,4 +1,5 @@
-"""Mesh export through trimesh, and the read-back check that makes an export count."""
+"""Mesh export through trimesh: every format, source units, atomic writes. What makes an
+export valid is tested in test_validity.py."""
 
 import io
 
@@ -7,10 +8,11 @@ import pytest
 import trimesh
 
 from recad_core.curves import Profile
-from recad_core.mesh_export import FORMATS, export_mesh, mesh_bytes, read_back_problem, to_trimesh
+from recad_core.mesh_export import FORMATS, export_mesh, mesh_bytes, to_trimesh
 from recad_core.model import Normalization
 from recad_core.sketch import Sketch
 from recad_core.solid import build_solid
+from recad_core.validity import read_back
 
 from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 
@@ -35,7 +37,7 @@ def test_formats():
 def test_every_format_reads_back_as_a_closed_manifold(solid, fmt):
     data = mesh_bytes(solid, fmt)
     assert isinstance(data, bytes) and data
-    assert read_back_problem(data, fmt) is None
+    assert read_back(data, fmt)[1] is None
     back = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
     back.merge_vertices()
     assert back.is_watertight
@@ -46,7 +48,7 @@ def test_every_format_reads_back_as_a_closed_manifold(solid, fmt):
 def test_normalization_puts_the_mesh_in_source_units(solid, fmt):
     norm = Normalization(25.0, (100.0, -50.0, 10.0))
     data = mesh_bytes(solid, fmt, norm)
-    assert read_back_problem(data, fmt) is None
+    assert read_back(data, fmt)[1] is None
     back = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
     lo, hi = np.asarray(solid.bounding_box()[:3]), np.asarray(solid.bounding_box()[3:])
     np.testing.assert_allclose(back.bounds, [lo * 25 + norm.offset, hi * 25 + norm.offset], atol=1e-3)
@@ -67,28 +69,8 @@ def test_unknown_format_raises(solid):
 def test_export_mesh_by_suffix_atomically(solid, tmp_path):
     for fmt in FORMATS:
         path = export_mesh(solid, tmp_path / "out" / f"part.{fmt.upper()}")
-        assert read_back_problem(path.read_bytes(), fmt) is None
+        assert read_back(path.read_bytes(), fmt)[1] is None
     explicit = export_mesh(solid, tmp_path / "out" / "named.bin", fmt="ply")
-    assert read_back_problem(explicit.read_bytes(), "ply") is None
+    assert read_back(explicit.read_bytes(), "ply")[1] is None
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert names == sorted([f"part.{f.upper()}" for f in FORMATS] + ["named.bin"])  # no temp files
-
-
-def test_read_back_rejects_garbage():
-    problem = read_back_problem(b"definitely not a mesh", "glb")
-    assert problem and problem.startswith("export")
-
-
-def test_read_back_rejects_an_open_mesh():
-    cube = trimesh.creation.box()
-    open_box = trimesh.Trimesh(cube.vertices, cube.faces[:-2], process=False)  # one side missing
-    for fmt in ("stl", "ply", "obj"):
-        data = open_box.export(file_type=fmt)
-        data = data.encode() if isinstance(data, str) else data
-        assert read_back_problem(data, fmt) == "export not manifold (NotManifold)"
-
-
-def test_read_back_rejects_an_empty_mesh():
-    data = b"solid empty\nendsolid empty\n"
-    problem = read_back_problem(data, "stl")
-    assert problem is not None and problem.startswith("export")

@@ -1,5 +1,5 @@
 """Property-based tests (hypothesis): construction only ever raises ValidationError, and
-build_solid never raises, always giving either a valid manifold or a reason."""
+build_solid and check_part never raise, always giving either a valid part or a reason."""
 
 from __future__ import annotations
 
@@ -16,10 +16,10 @@ from recad_core import recad_json
 from recad_core.boxes import LIMIT, MIN_SIZE, RANGE_TOLERANCE, ExtrusionBox
 from recad_core.curves import CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile
 from recad_core.errors import RecadFileError, ValidationError
-from recad_core.mesh_export import mesh_bytes, read_back_problem
 from recad_core.model import CADModel, Extrusion, Normalization
 from recad_core.sketch import Sketch
-from recad_core.solid import LoopSource, build_solid
+from recad_core.solid import GRID, LoopSource, build_solid, snap
+from recad_core.validity import check_part
 
 from helpers import rect_loop
 
@@ -246,10 +246,10 @@ def check_solid(model, solid):
     assert not man.is_empty() and man.volume() > 0
     bb = np.asarray(man.bounding_box())
     assert (bb[:3] >= -1 - 1e-6).all() and (bb[3:] <= 1 + 1e-6).all()
-    # only union boxes add material
+    # only union boxes add material (their corners moved to the grid, by at most half a step)
     unions = [b for b in model.boxes if b.op.value == "union"]
-    assert (bb[:3] >= np.min([b.min for b in unions], axis=0) - 1e-9).all()
-    assert (bb[3:] <= np.max([b.max for b in unions], axis=0) + 1e-9).all()
+    assert (bb[:3] >= np.min([b.min for b in unions], axis=0) - GRID / 2).all()
+    assert (bb[3:] <= np.max([b.max for b in unions], axis=0) + GRID / 2).all()
 
 
 @settings(max_examples=200, **SETTINGS)
@@ -260,12 +260,17 @@ def test_single_extrusion_of_any_raster(numbers, direction, raster, source):
     except ValidationError as exc:
         assert not raster.any() or "box" in str(exc)
         return
-    solid = build_solid(model, source)
+    checked = check_part(model, source=source)
+    solid = checked.solid
     check_solid(model, solid)
     if solid.valid:
-        # a single prism: its volume is the section's area times the height
+        # pixels that touch only at a corner are joined, so one extrusion is never pinched
+        assert checked.valid, (checked.reason, checked.detail)
+        assert checked.mesh.is_watertight and checked.mesh.is_winding_consistent
+        # a single prism: its volume is the section's area times the height, at most the
+        # box's once its corners are on the grid
         b = model.boxes[0]
-        assert solid.volume <= float(np.prod(b.size)) * (1 + 1e-9)
+        assert solid.volume <= float(np.prod(snap(np.array(b.max)) - snap(np.array(b.min)))) * (1 + 1e-9)
 
 
 @settings(max_examples=150, **SETTINGS)
@@ -275,10 +280,15 @@ def test_random_models_build_or_give_a_reason(model, source):
         event("construction: ValidationError")
         assert str(model)
         return
-    solid = build_solid(model, source)
-    check_solid(model, solid)
-    if solid.valid:
-        assert read_back_problem(mesh_bytes(solid.manifold, "stl"), "stl") is None
+    checked = check_part(model, source=source)
+    check_solid(model, checked.solid)
+    event(f"check: {checked.reason or 'valid'}")
+    if checked.valid:
+        assert checked.mesh.is_watertight and checked.mesh.is_winding_consistent
+    else:
+        # boxes drawn with shared coordinates can touch only along an edge (two cubes sharing
+        # an edge): an edge of two solids, four faces
+        assert checked.reason in {checked.solid.reason, "non-manifold edges"}, checked.reason
 
 
 @settings(max_examples=40, **SETTINGS)

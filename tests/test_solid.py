@@ -1,4 +1,5 @@
-"""build_solid: sketches placed on box faces, prisms, ordered Booleans, reasons not exceptions."""
+"""build_solid: sketches placed on box faces, prisms on the grid, ordered Booleans, reasons for
+bad geometry and exceptions for bugs."""
 
 import math
 
@@ -7,14 +8,17 @@ import pytest
 
 from recad_core import solid as solid_mod
 from recad_core.boxes import Direction
-from recad_core.curves import CHORD_TOLERANCE, Profile
+from recad_core.curves import CHORD_TOLERANCE, Arc, Line, Loop, Profile
 from recad_core.sketch import Sketch
-from recad_core.solid import MIN_VOLUME, LoopSource, build_solid, extrusion_solid, unit_cross_section
+from recad_core.solid import GRID, MIN_VOLUME, LoopSource, build_solid, extrusion_solid, snap, unit_cross_section
+from recad_core.validity import check_part
 
 from helpers import box, circle_loop, full_raster, full_sketch, model_of, rect_loop, square_profile
 
 # an off-centre box with different sizes on every axis, so a swapped axis shows
 LO, HI = (-0.5, -0.3, -0.2), (0.7, 0.4, 0.9)
+#: The most a snap to the grid moves a coordinate.
+SNAPPED = GRID / 2
 
 
 def bounds(solid):
@@ -50,9 +54,10 @@ def test_full_sketch_gives_exactly_the_box(direction, source, kind):
     s = build_solid(model_of((b, sketch)), source)
     assert s.valid, s.reason
     lo, hi = bounds(s)
-    np.testing.assert_allclose(lo, LO, atol=1e-6)
-    np.testing.assert_allclose(hi, HI, atol=1e-6)
-    assert s.volume == pytest.approx(float(np.prod(b.size)), rel=1e-9)
+    # exactly the box with its corners on the grid
+    np.testing.assert_array_equal(lo, snap(np.array(LO)))
+    np.testing.assert_array_equal(hi, snap(np.array(HI)))
+    assert s.volume == pytest.approx(float(np.prod(snap(np.array(HI)) - snap(np.array(LO)))), rel=1e-12)
 
 
 @pytest.mark.parametrize("direction", list(Direction))
@@ -64,9 +69,9 @@ def test_top_left_pixels_land_at_u_min_v_max(direction):
     assert s.valid, s.reason
     lo, hi = bounds(s)
     du, dv = 4 / 32 * (u1 - u0), 4 / 32 * (v1 - v0)
-    assert (lo[u_axis], hi[u_axis]) == pytest.approx((u0, u0 + du), abs=1e-9)
-    assert (lo[v_axis], hi[v_axis]) == pytest.approx((v1 - dv, v1), abs=1e-9)
-    assert (lo[n_axis], hi[n_axis]) == pytest.approx(b.height_range, abs=1e-9)
+    assert (lo[u_axis], hi[u_axis]) == pytest.approx((u0, u0 + du), abs=SNAPPED)
+    assert (lo[v_axis], hi[v_axis]) == pytest.approx((v1 - dv, v1), abs=SNAPPED)
+    assert (lo[n_axis], hi[n_axis]) == pytest.approx(b.height_range, abs=SNAPPED)
 
 
 @pytest.mark.parametrize("direction", list(Direction))
@@ -76,8 +81,8 @@ def test_bottom_right_pixels_land_at_u_max_v_min(direction):
     u0, u1, v0, v1 = b.face_bounds
     s = build_solid(model_of((b, corner_sketch(slice(28, 32), slice(24, 32)))))
     lo, hi = bounds(s)
-    assert (lo[u_axis], hi[u_axis]) == pytest.approx((u1 - 8 / 32 * (u1 - u0), u1), abs=1e-9)
-    assert (lo[v_axis], hi[v_axis]) == pytest.approx((v0, v0 + 4 / 32 * (v1 - v0)), abs=1e-9)
+    assert (lo[u_axis], hi[u_axis]) == pytest.approx((u1 - 8 / 32 * (u1 - u0), u1), abs=SNAPPED)
+    assert (lo[v_axis], hi[v_axis]) == pytest.approx((v0, v0 + 4 / 32 * (v1 - v0)), abs=SNAPPED)
 
 
 @pytest.mark.parametrize("direction", list(Direction))
@@ -195,13 +200,14 @@ def test_contour_of_a_sketch_too_small_for_its_raster_is_reason_empty_sketch():
     assert s.reason == "empty sketch" and s.detail == "extrusion 0"
 
 
-def test_geometry_library_errors_become_a_reason(monkeypatch):
-    def explode(*args, **kwargs):
-        raise RuntimeError("clipper exploded")
+def test_a_recad_bug_surfaces_as_an_exception(monkeypatch):
+    # bad geometry is a reason, but an error in RECAD's own code must not become one
+    def broken(*args, **kwargs):
+        raise TypeError("a bug in contour extraction")
 
-    monkeypatch.setattr(solid_mod, "extract_cross_section", explode)
-    s = build_solid(model_of((box(), full_sketch())))
-    assert s.reason == "geometry error" and "clipper exploded" in s.detail
+    monkeypatch.setattr(solid_mod, "extract_cross_section", broken)
+    with pytest.raises(TypeError, match="a bug in contour extraction"):
+        build_solid(model_of((box(), full_sketch())))
 
 
 def test_loop_source_accepts_its_string_values():
@@ -260,3 +266,47 @@ def test_auto_uses_contours_when_there_are_no_profiles():
     m = model_of((box(), Sketch(r)))
     assert build_solid(m, LoopSource.AUTO).volume == build_solid(m, LoopSource.CONTOUR).volume
     assert build_solid(m).volume == pytest.approx(4 * 2 * (16 * 24) / 1024)
+
+
+# --- shared faces and planes ---------------------------------------------------------------
+
+def vertices(solid):
+    return np.asarray(solid.manifold.to_mesh().vert_properties)[:, :3]
+
+
+def test_every_vertex_of_a_prism_is_on_the_grid():
+    sketch = Sketch.from_profiles([Profile(rect_loop(0.1, 0.1, 0.9, 0.7), (circle_loop(0.4, 0.4, 0.17),))], (1, 0.8))
+    v = vertices(build_solid(model_of((box(LO, HI, "y"), sketch))))
+    np.testing.assert_array_equal(v, snap(v))
+
+
+@pytest.mark.parametrize("gap", [3e-16, -3e-16, 3e-9, -3e-9])
+def test_unions_meant_to_share_a_face_merge_into_one_solid(gap):
+    # the faces at x = -0.3 are `gap` apart: as two solids, the export would weld them into
+    # a double wall
+    a = box((-1, -0.5, -0.5), (-0.3, 0.5, 0.5))
+    b = box((-0.3 + gap, -0.2, -0.5), (0.6, 0.2, 0.1))
+    checked = check_part(model_of((a, full_sketch()), (b, full_sketch())))
+    assert checked.valid
+    assert len(checked.solid.manifold.decompose()) == 1
+    assert checked.solid.volume == pytest.approx(0.7 + 0.9 * 0.4 * 0.6, rel=1e-5)
+
+
+def test_a_plane_reached_through_two_sketch_frames_is_one_plane():
+    # the inner face of the first block is 1/7 of the way across a frame of height 1/3; the
+    # second box starts there, computed the other way round
+    frame = (1.0, 1.0 / 3.0)
+    block = Sketch.from_profiles([Profile(rect_loop(0.0, 0.0, 1.0 / 7.0, 1.0 / 3.0))], frame)
+    bridge = box((-1 + 2 / 7, -0.2, -0.5), (0.5, 0.2, 0.0))
+    s = build_solid(model_of((box((-1, -1 / 3, -0.5), (1, 1 / 3, 0.5)), block), (bridge, full_sketch())))
+    assert s.valid and len(s.manifold.decompose()) == 1 and s.manifold.genus() == 0
+
+
+def test_adjacent_profiles_of_one_sketch_merge_into_one_region():
+    # two halves of a disc (arcs sampled from opposite ends) and a rectangle sharing an edge
+    top = Profile(Loop((Arc((0.2, 0.5), (0.5, 0.8), (0.8, 0.5)), Line((0.8, 0.5), (0.2, 0.5)))))
+    bottom = Profile(Loop((Arc((0.8, 0.5), (0.5, 0.2), (0.2, 0.5)), Line((0.2, 0.5), (0.8, 0.5)))))
+    side = Profile(rect_loop(0.8, 0.4, 0.95, 0.6))
+    checked = check_part(model_of((box(), Sketch.from_profiles([top, bottom, side], (1, 1)))))
+    assert checked.valid
+    assert len(checked.solid.manifold.decompose()) == 1 and checked.solid.manifold.genus() == 0

@@ -1,4 +1,5 @@
-"""Timings of the Blender extension with the bpy module (the numbers in the README):
+"""Timings of the Blender extension with the bpy module (the numbers in docs/blender.md), each run
+with one thread (OMP_NUM_THREADS=1):
 
 - register(): enabling the installed extension in a fresh process (cold imports), median of N;
 - recad.generate_from_boxes on the 5-box table layout (examples/table_boxes.json): the first call (loads the model) and

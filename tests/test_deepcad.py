@@ -15,7 +15,7 @@ from recad_core.boxes import Direction, Op
 from recad_core.curves import Arc, Circle, Line
 from recad_core.deepcad import import_deepcad, import_model
 from recad_core.errors import ImportSkip, RecadFileError
-from recad_core.solid import build_solid
+from recad_core.solid import GRID, build_solid
 
 SAMPLES = Path(__file__).resolve().parents[2] / "shared" / "data" / "deepcad_samples"
 
@@ -125,7 +125,8 @@ def test_all_profiles_of_one_sketch_form_one_box_and_arcs_are_kept():
     kinds = {type(c) for p in model.extrusions[0].sketch.profiles for c in p.outer.curves}
     assert kinds == {Line, Arc}
     lo, hi = _source_bounds(model)
-    np.testing.assert_allclose(hi[:2], [5, 1], atol=1e-9)  # the arc bulges to y = 1 (counter-clockwise)
+    # the arc bulges to y = 1 (counter-clockwise), up to the solid's vertex grid in source units
+    np.testing.assert_allclose(hi[:2], [5, 1], atol=GRID * model.normalization.scale)
 
 
 def test_cut_reaching_outside_the_part_is_clipped_to_the_normalized_cube():

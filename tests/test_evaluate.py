@@ -4,7 +4,6 @@ models and meshes, the baselines and `recad evaluate`."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

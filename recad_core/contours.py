@@ -47,14 +47,18 @@ def remove_specks(raster: np.ndarray, min_area_px: float) -> np.ndarray:
     return img.astype(bool)
 
 
-def _pinches(material: CrossSection) -> np.ndarray:
-    """The points (unit coordinates) that two outlines of the material, or one outline
-    twice, pass through: pixels touching at a corner, or simplified outlines meeting."""
-    polys = material.to_polygons()
+def join_pinches(section: CrossSection, half_diagonal: float) -> CrossSection:
+    """The section with a square turned 45 degrees (of this half-diagonal) added at every
+    point that two of its outlines, or one outline twice, pass through."""
+    polys = section.to_polygons()
     if not polys:
-        return np.zeros((0, 2))
+        return section
     points, counts = np.unique(np.concatenate(polys), axis=0, return_counts=True)
-    return points[counts > 1]
+    pinches = points[counts > 1]
+    if not len(pinches):
+        return section
+    diamond = half_diagonal * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    return section + CrossSection([p + diamond for p in pinches])
 
 
 def _polygon_to_profile_loop(poly: np.ndarray) -> Loop:
@@ -123,11 +127,7 @@ def extract_cross_section(raster: np.ndarray, epsilon_px: float = DEFAULT_EPSILO
         grown += filled.to_polygons()
     if not grown:
         return CrossSection()
-    material = CrossSection(grown, FillRule.EvenOdd)
-    pinches = _pinches(material)
-    if len(pinches):
-        diamond = (_NECK_PX / n) * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
-        material = material + CrossSection([p + diamond for p in pinches])
+    material = join_pinches(CrossSection(grown, FillRule.EvenOdd), _NECK_PX / n)
     return material ^ CrossSection.square((1.0, 1.0))
 
 

@@ -18,8 +18,10 @@ or more faces. So, in `extrusion_solid`:
   to within the grid become identical, and manifold3d's perturbation merges them;
 - a sketch's material is closed on its face (grown and shrunk back by CLOSE), so that
   seams, gaps and slivers thinner than 2 * CLOSE between its regions fill in;
-- every prism carries GRID as its manifold3d tolerance, so each Boolean collapses the edges
-  shorter than the grid that it creates where nearly coincident faces cross.
+- every prism carries a manifold3d tolerance of a quarter step, so each Boolean collapses
+  the edges much shorter than the grid that it creates where nearly coincident faces cross;
+- outlines of a raster sketch that touch at a point (8-connected pixels) are joined by a
+  neck; vector outlines that do are left alone, as two solids sharing an edge are.
 
 Solids that touch only along an edge by design (two cubes sharing an edge) stay pinched: no
 tolerance tells merged from apart there, and `validity.check_part` reports them.
@@ -34,7 +36,7 @@ import numpy as np
 from manifold3d import CrossSection, FillRule, JoinType, Manifold, OpType
 
 from .boxes import ExtrusionBox, Op, frame_matrix
-from .contours import extract_cross_section
+from .contours import extract_cross_section, join_pinches
 from .model import CADModel
 from .sketch import Sketch
 
@@ -51,6 +53,15 @@ GRID = 2.0**-20
 #: face): gaps and slivers between its regions thinner than twice this fill in. Two grid
 #: steps, so that outlines the snap would make touch are merged first.
 CLOSE = 2.0 * GRID
+#: manifold3d tolerance of every prism, inherited by the Booleans, which collapse the edges
+#: shorter than it that they make where nearly coincident faces cross. A quarter step: the
+#: prisms' own edges are at least a step long, but after the snap a vertex can lie 0.29
+#: steps from another outline (measured), which a tolerance of half a step pinches.
+TOLERANCE = GRID / 4
+#: Half-diagonal (normalized units) of the neck that joins raster outlines which still touch
+#: at a point once on the grid (contour extraction's quarter-pixel necks are finer than
+#: the grid on a face narrower than about 32 * 4 grid steps, or squashed by its aspect).
+RASTER_NECK = 4.0 * GRID
 
 
 class LoopSource(str, enum.Enum):
@@ -60,9 +71,14 @@ class LoopSource(str, enum.Enum):
     CONTOUR = "contour"  # contour extraction of the finest raster, even when vectors exist
 
 
+def from_profiles(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> bool:
+    """Whether the sketch is built from its vector profiles (else from its raster's contours)."""
+    return bool(sketch.profiles) and source is LoopSource.AUTO
+
+
 def unit_cross_section(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> CrossSection:
     """The sketch's material in unit-square coordinates of its box face."""
-    if sketch.profiles and source is LoopSource.AUTO:
+    if from_profiles(sketch, source):
         regions = [CrossSection(polys, FillRule.EvenOdd) for polys in sketch.unit_polygons()]
         return CrossSection.batch_boolean(regions, OpType.Add)
     return extract_cross_section(sketch.finest_raster)
@@ -73,36 +89,42 @@ def snap(points: np.ndarray) -> np.ndarray:
     return np.round(points / GRID) * GRID
 
 
-def face_section(box: ExtrusionBox, section: CrossSection) -> CrossSection:
-    """A unit-square section mapped onto the box face (world u, v) and closed by CLOSE.
+def face_section(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> CrossSection:
+    """A unit-square section mapped onto the box face (world u, v), closed by CLOSE and
+    snapped to the grid; a `raster` section's outlines that touch at a point are joined.
 
     The map is t -> lo * (1 - t) + hi * t, exact at t = 0 and 1, so a full sketch covers
-    exactly the face (Clipper's rounding of t, about 1e-8, is undone by the snap to the
-    grid). The closing uses mitred joins, which give back every corner of an outline;
-    round joins would add arcs of vertices closer than the grid (measured: 290 instead of
-    293 of the 296 DeepCAD samples valid, and 287 in source units)."""
+    exactly the face. The closing uses mitred joins, which give back every corner of an
+    outline; round joins would add arcs of vertices closer than the grid (measured: 290
+    instead of 293 of the 296 DeepCAD samples valid, and 287 in source units). Vector
+    outlines that touch at a point stay so: extruded, they are two solids sharing an edge."""
     u0, u1, v0, v1 = box.face_bounds
     lo, hi = np.array([u0, v0]), np.array([u1, v1])
 
     def place(t: np.ndarray) -> np.ndarray:
         return lo * (1.0 - t) + hi * t
 
-    return section.warp_batch(place).offset(CLOSE, JoinType.Miter).offset(-CLOSE, JoinType.Miter)
+    closed = section.warp_batch(place).offset(CLOSE, JoinType.Miter).offset(-CLOSE, JoinType.Miter)
+    snapped = closed.warp_batch(snap)
+    return join_pinches(snapped, RASTER_NECK) if raster else snapped
 
 
-def extrusion_solid(box: ExtrusionBox, section: CrossSection) -> Manifold:
-    """Prism of a unit-square section on the box face, over the box's height, with its
-    vertices on the GRID and GRID as its tolerance, so extrusions that share a face or a
-    plane share it exactly (no sliver gap that would leave them as two sheets)."""
+def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> Manifold:
+    """Prism of a unit-square section on the box face (`face_section`), over the box's
+    height, with its vertices on the GRID and TOLERANCE as its tolerance, so extrusions that
+    share a face or a plane share it exactly (no sliver gap that would leave them as two
+    sheets)."""
     h0, h1 = box.height_range
 
     def lift(p: np.ndarray) -> np.ndarray:
+        # (u, v) are on the grid already, up to Clipper's rounding (1e-8)
         out = p.copy()
         out[:, 2] = h0 * (1.0 - p[:, 2]) + h1 * p[:, 2]
         return snap(out)
 
-    prism = Manifold.extrude(face_section(box, section), 1.0).warp_batch(lift)
-    return prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))])).set_tolerance(GRID)
+    prism = Manifold.extrude(face_section(box, section, raster=raster), 1.0).warp_batch(lift)
+    prism = prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))]))
+    return prism.set_tolerance(TOLERANCE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,10 +161,11 @@ def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
     in-memory input, "Values exceed permitted range", needs coordinates near 1e18)."""
     result: Manifold | None = None
     for i, ext in enumerate(model.extrusions):
-        section = unit_cross_section(ext.sketch, LoopSource(source))
+        source = LoopSource(source)
+        section = unit_cross_section(ext.sketch, source)
         if section.is_empty() or section.area() <= 0:
             return Solid(None, "empty sketch", f"extrusion {i}")
-        prism = extrusion_solid(ext.box, section)
+        prism = extrusion_solid(ext.box, section, raster=not from_profiles(ext.sketch, source))
         if prism.is_empty():
             return Solid(None, "empty sketch", f"extrusion {i}: thinner than the grid on its face")
         if ext.box.op is Op.UNION:

@@ -17,8 +17,8 @@ from helpers import box, circle_loop, full_raster, full_sketch, model_of, rect_l
 
 # an off-centre box with different sizes on every axis, so a swapped axis shows
 LO, HI = (-0.5, -0.3, -0.2), (0.7, 0.4, 0.9)
-#: The most a snap to the grid moves a coordinate.
-SNAPPED = GRID / 2
+#: The most a coordinate moves onto the grid: half a step, after Clipper's rounding (1e-8).
+SNAPPED = GRID
 
 
 def bounds(solid):
@@ -310,3 +310,13 @@ def test_adjacent_profiles_of_one_sketch_merge_into_one_region():
     checked = check_part(model_of((box(), Sketch.from_profiles([top, bottom, side], (1, 1)))))
     assert checked.valid
     assert len(checked.solid.manifold.decompose()) == 1 and checked.solid.manifold.genus() == 0
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_raster_outlines_stay_joined_on_a_face_only_a_few_grid_steps_a_pixel(seed):
+    # 0.1 x 0.000101: a pixel is 3.3 grid steps across the thin side, so contour
+    # extraction's quarter-pixel necks vanish on the grid and the grid-sized ones join
+    rng = np.random.default_rng(seed)
+    raster = rng.random((32, 32)) < rng.uniform(0.05, 0.95)
+    checked = check_part(model_of((box((0, 0, 0), (0.1, 0.1, 0.000101), "y"), Sketch(raster))))
+    assert checked.valid, checked.detail

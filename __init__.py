@@ -12,7 +12,7 @@ from __future__ import annotations
 import bpy
 
 from . import operators
-from .recad_blender import command, deps, menus, model_loader, panel, preferences, properties
+from .recad_blender import command, deps, menus, model_loader, panel, preferences, properties, saving
 
 _registered: list = []
 _cli_handle = None
@@ -29,6 +29,7 @@ def register() -> None:
     properties.register()
     _register_classes((preferences.RecadPreferences, *panel.CLASSES, *operators.BASE_CLASSES))
     menus.register_add()
+    saving.register()
     missing = deps.missing()
     if missing:
         print(f"RECAD: {deps.message(missing)}")
@@ -44,6 +45,7 @@ def unregister() -> None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     menus.unregister()
+    saving.unregister()
     while _registered:
         bpy.utils.unregister_class(_registered.pop())
     properties.unregister()

@@ -9,7 +9,7 @@ import logging
 import bpy
 
 from ..recad_blender.box_empties import is_box
-from ..recad_blender.images import TAG
+from ..recad_blender.properties import TAG
 from ..recad_core.errors import RecadError, ValidationError
 
 log = logging.getLogger("recad")

@@ -10,7 +10,7 @@ from .base import RecadOperator, extrusion_target
 
 
 class RECAD_OT_finish_sketch_edit(RecadOperator, bpy.types.Operator):
-    """Leave Texture Paint and remove the extrusion's canvas (strokes not applied are kept in the sketch image)"""
+    """Leave Texture Paint and remove the extrusion's canvas (strokes not applied stay in the sketch image)"""
 
     bl_idname = "recad.finish_sketch_edit"
     bl_label = "Done"
@@ -29,8 +29,6 @@ class RECAD_OT_finish_sketch_edit(RecadOperator, bpy.types.Operator):
         if canvas is None:
             raise ValidationError(f"'{extrusion.name}' has no canvas: Edit Sketch makes one")
         stop_painting(context, canvas)
-        if canvas.recad.sketch is not None and canvas.recad.sketch.is_dirty:
-            canvas.recad.sketch.pack()  # strokes not applied yet are saved with the .blend all the same
         remove_canvas(canvas)
         result = extrusion.parent
         for obj in context.selected_objects:

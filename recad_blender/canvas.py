@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 from ..recad_core.model import CADModel
-from .images import TAG
+from .properties import TAG
 
 #: How far the canvas floats outside the face, in normalized units (the model spans [-1, 1]).
 OFFSET = 1e-3

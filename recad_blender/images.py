@@ -15,11 +15,10 @@ from ..recad_core import raster as rasters
 from ..recad_core.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
 from ..recad_core.sketch import MODEL_RESOLUTION, Sketch
+from .properties import TAG
 
 #: Pixels along the longer side of the image a generated extrusion's sketch gets.
 IMAGE_RESOLUTION = 128
-#: Images RECAD made carry this custom property, so only those are ever removed.
-TAG = "recad_output"
 
 
 def face_size(box: ExtrusionBox, longer: int) -> tuple[int, int]:

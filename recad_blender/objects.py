@@ -16,8 +16,8 @@ from ..recad_core.model import CADModel
 from ..recad_core.recad_json import dumps, model_from_dict
 from ..recad_core.solid import extrusion_solid, unit_cross_section
 from .canvas import fit_canvas, remove_canvas
-from .images import IMAGE_RESOLUTION, TAG, face_size, new_sketch_image, sketch_raster, write_raster
-from .properties import canvas_of, extrusions_of
+from .images import IMAGE_RESOLUTION, face_size, new_sketch_image, sketch_raster, write_raster
+from .properties import TAG, canvas_of, extrusions_of
 
 COLLECTION = "RECAD Results"
 

@@ -14,6 +14,9 @@ ROLES = [
 ]
 DIRECTIONS = [("X", "X", "Extrude along X"), ("Y", "Y", "Extrude along Y"), ("Z", "Z", "Extrude along Z")]
 OPS = [("UNION", "Union", "Add material"), ("SUBTRACT", "Subtract", "Cut material away")]
+#: Data RECAD made (meshes, images, materials, its collection) carry this custom property, so
+#: only those are ever removed.
+TAG = "recad_output"
 
 
 class RecadObjectProperties(bpy.types.PropertyGroup):

@@ -203,3 +203,21 @@ def test_the_canvas_renders_with_its_painted_sketch_in_workbench_textured_shadin
     assert (rgb.max(axis=1) < 0.1).mean() > 0.005  # the black discs (the background is mid-grey)
     if os.environ.get("RECAD_DOCS_PICTURES"):
         shutil.copy(path, os.path.join(os.environ["RECAD_DOCS_PICTURES"], "blender-canvas.png"))
+
+
+def test_a_saved_blend_keeps_the_canvas_and_what_was_painted(blender, tmp_path):
+    _, top = table_top()
+    assert bpy.ops.recad.edit_sketch(extrusion=top.name) == {"FINISHED"}
+    paint_disc(top.recad.sketch, (0.5, 0.5), 20.0, 0.0)
+    painted = np.empty(len(top.recad.sketch.pixels), np.float32)
+    top.recad.sketch.pixels.foreach_get(painted)
+    path = tmp_path / "painting.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    (canvas,) = canvases()
+    assert canvas.parent.recad.role == "EXTRUSION" and len(canvas.data.uv_layers) == 1
+    image = canvas.active_material.node_tree.nodes.active.image
+    assert image == canvas.recad.sketch == canvas.parent.recad.sketch
+    pixels = np.empty(len(image.pixels), np.float32)
+    image.pixels.foreach_get(pixels)
+    np.testing.assert_allclose(pixels, painted, atol=1 / 255)

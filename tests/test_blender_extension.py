@@ -64,6 +64,22 @@ def test_registering_imports_neither_torch_nor_the_model(installed):
     assert (torch_loaded, diffusers_loaded) == ("False", "False")
 
 
+def test_without_the_geometry_packages_the_first_phase_still_registers(installed):
+    """A fresh Blender process in which OpenCV, manifold3d, trimesh, torch and diffusers cannot
+    be imported: the box operator, the panel and the menus register all the same."""
+    code = ("import sys; import bpy, addon_utils\n"
+            "for m in ('cv2', 'manifold3d', 'trimesh', 'torch', 'diffusers'): sys.modules[m] = None\n"
+            f"addon_utils.enable({PKG!r}, default_set=True)\n"
+            f"assert {PKG!r} in bpy.context.preferences.addons\n"
+            "print(hasattr(bpy.types, 'RECAD_OT_add_extrusion_box'), hasattr(bpy.types, 'RECAD_OT_generate'), "
+            "bpy.ops.recad.add_extrusion_box() == {'FINISHED'})")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**__import__("os").environ, "BLENDER_USER_RESOURCES": USER})
+    assert done.returncode == 0, done.stderr
+    assert "RECAD cannot generate: missing Python package(s)" in done.stdout
+    assert done.stdout.split()[-3:] == ["True", "False", "True"]
+
+
 def test_disabling_leaves_nothing_registered(blender):
     bpy.ops.preferences.addon_disable(module=PKG)
     try:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..recad_json import read_json
 from .shared import UsageError, output_dir
 
 
@@ -17,19 +16,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _check_split(split: Path) -> None:
-    """The importer reads the split file as given; a bad one is the caller's mistake, said here."""
-    table = read_json(split, "--split ")
-    if not isinstance(table, dict) or not all(isinstance(ids, list) for ids in table.values()):
-        raise UsageError(f"--split {split}: expected an object of id lists, like {{\"train\": [...]}}")
-
-
 def run(args: argparse.Namespace) -> int:
     src, split = Path(args.src), Path(args.split) if args.split else None
     if not src.exists():
         raise UsageError(f"{src}: no such file or directory")
-    if split is not None:
-        _check_split(split)
     out = output_dir(args.out)
     from ..deepcad import import_deepcad  # lazy: only this command needs the importer
 

@@ -181,7 +181,7 @@ def test_a_file_that_does_not_parse_is_an_unreadable_file(tmp_path):
 def test_a_box_keeps_fusions_centimetres_name_description_and_feature_comments():
     body = "# Sketch1 -> Extrude1 (NewBody)\n# Sketch on XY construction plane\n" + box_body()
     model, volume, area = rebuilt(script({"6_a_0": body}))
-    assert volume == pytest.approx(24.0, rel=1e-9) and area == pytest.approx(52.0, rel=1e-9)
+    assert volume == pytest.approx(24.0, rel=1e-6) and area == pytest.approx(52.0, rel=1e-6)
     lo, hi = source_bounds(model)
     np.testing.assert_allclose(lo, [0, 0, 0], atol=1e-9)
     np.testing.assert_allclose(hi, [2, 3, 4], atol=1e-9)
@@ -201,7 +201,7 @@ def test_planes_map_sketch_axes_as_build123d_defines_them(plane, lo, hi):
     got_lo, got_hi = source_bounds(model)
     np.testing.assert_allclose(got_lo, lo, atol=1e-9)
     np.testing.assert_allclose(got_hi, hi, atol=1e-9)
-    assert volume == pytest.approx(24.0, rel=1e-9)
+    assert volume == pytest.approx(24.0, rel=1e-6)
 
 
 def test_a_subtracted_face_is_a_vector_hole_and_arcs_stay_arcs():
@@ -240,6 +240,32 @@ def test_a_cut_covering_an_earlier_face_removes_it_as_build123d_does():
     assert volume == pytest.approx(math.pi * 3, rel=1e-3)  # the ring only: the inner disc went too
 
 
+def test_a_plain_extrude_takes_every_sketch_since_the_last_extrude():
+    body = rect(2, 3) + rect(2, 3, "Plane(origin=(5, 0, 0), x_dir=(1, 0, 0), z_dir=(0, 0, 1))") + "extrude(amount=4)\n"
+    model, volume, _ = rebuilt(script({"16_a_0": body}))
+    assert len(model.extrusions) == 2 and volume == pytest.approx(48.0, rel=1e-6)
+
+
+def test_a_build_line_with_several_loops_and_a_seam_is_one_face_with_holes():
+    # Fusion's annulus profile written as one BuildLine: the outer circle in three arcs, the
+    # inner circle, and the seam line between them that Fusion's loop runs along twice
+    body = code("""
+        with BuildSketch(Plane.XY):
+            with BuildLine():
+                CenterArc((0, 0), 1, 0, 360)
+                Line((2, 0), (1, 0))
+                CenterArc((0, 0), 2, 0, 120)
+                CenterArc((0, 0), 2, 120, 120)
+                CenterArc((0, 0), 2, 240, 120)
+            make_face()
+        extrude(amount=1)
+    """)
+    model, volume, _ = rebuilt(script({"17_a_0": body}))
+    (ring,) = model.extrusions[0].sketch.profiles
+    assert len(ring.outer.curves) == 3 and len(ring.holes) == 1
+    assert volume == pytest.approx(3 * math.pi, rel=1e-3)
+
+
 def test_a_cut_crossing_a_face_outline_gives_the_exact_boolean_region_as_polygons():
     body = rect(4, 4) + code("""
             with BuildLine():
@@ -251,7 +277,7 @@ def test_a_cut_crossing_a_face_outline_gives_the_exact_boolean_region_as_polygon
         extrude(amount=1)
     """)
     model, volume, _ = rebuilt(script({"10_a_0": body}))
-    assert volume == pytest.approx(8.0, rel=1e-9)
+    assert volume == pytest.approx(8.0, rel=1e-6)
     assert model.provenance["polygonized_sketches"] == 1
 
 

@@ -20,8 +20,9 @@ from ..errors import ImportSkip
 #: The helper clamps each weight to at least this (`max(w, 1e-10)`), so the curve is its curve.
 MIN_WEIGHT = 1e-10
 #: Even pieces per knot span (or per quarter turn of an ellipse) before any refinement, so a
-#: wiggle inside a span is seen by the midpoint test.
-INITIAL_PIECES = 8
+#: wiggle inside a span is seen by the midpoint test; more only adds vertices where the curve
+#: is already straight (and chaining and loop checks grow with the square of the count).
+INITIAL_PIECES = 2
 #: Bisection rounds; 2**12 pieces per initial piece is far finer than any raster needs.
 MAX_ROUNDS = 12
 

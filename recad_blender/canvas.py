@@ -17,6 +17,8 @@ from .properties import TAG
 
 #: How far the canvas floats outside the face, in normalized units (the model spans [-1, 1]).
 OFFSET = 1e-3
+#: The canvas's custom property with the 3D viewports' shading before painting started.
+VIEWS_KEY = "recad_views_before"
 #: The face's corners in (u, v), counter-clockwise seen from +direction: also the UVs.
 CORNERS = np.array([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])
 
@@ -109,17 +111,29 @@ def start_painting(context, canvas) -> None:
     colours.use_unified_color = True
     colours.color = (1.0, 1.0, 1.0)
     colours.secondary_color = (0.0, 0.0, 0.0)
+    views = _views(context)
+    if VIEWS_KEY not in canvas:  # what stop_painting gives back
+        canvas[VIEWS_KEY] = [[v.shading.type, v.shading.color_type] for v in views]
+    for view in views:
+        if view.shading.type == "WIREFRAME":
+            view.shading.type = "SOLID"
+        view.shading.color_type = "TEXTURE"  # Solid shading shows the canvas image
     for area in (context.screen.areas if context.screen else ()):
-        space = area.spaces.active
-        if area.type == "VIEW_3D":
-            if space.shading.type == "WIREFRAME":
-                space.shading.type = "SOLID"
-            space.shading.color_type = "TEXTURE"  # Solid shading shows the canvas image
-        elif area.type == "IMAGE_EDITOR":
-            space.image = canvas.recad.sketch
+        if area.type == "IMAGE_EDITOR":
+            area.spaces.active.image = canvas.recad.sketch
+
+
+def _views(context) -> list:
+    """The 3D viewports' spaces of the current screen, in the screen's order."""
+    return [a.spaces.active for a in (context.screen.areas if context.screen else ()) if a.type == "VIEW_3D"]
 
 
 def stop_painting(context, canvas) -> None:
-    """Back to Object mode when the canvas is being painted."""
+    """Back to Object mode when the canvas is being painted, and the 3D viewports' shading as
+    it was before (when the screen still has the same viewports)."""
     if context.view_layer.objects.active == canvas and context.mode != "OBJECT":
         bpy.ops.object.mode_set(mode="OBJECT")
+    views, before = _views(context), canvas.get(VIEWS_KEY)
+    if before is not None and len(before) == len(views):
+        for view, (kind, colour) in zip(views, before):
+            view.shading.type, view.shading.color_type = kind, colour

@@ -150,16 +150,21 @@ def test_a_circle_painted_on_a_two_to_one_face_comes_back_round(blender):
 
 def test_done_puts_the_canvas_away_and_keeps_the_sketch(blender):
     result, top = table_top()
+    (view,) = [a.spaces.active for a in bpy.context.screen.areas if a.type == "VIEW_3D"]
+    view.shading.type, view.shading.color_type = "WIREFRAME", "OBJECT"
     assert bpy.ops.recad.edit_sketch(extrusion=top.name) == {"FINISHED"}
+    assert (view.shading.type, view.shading.color_type) == ("SOLID", "TEXTURE")
     (canvas,) = canvases()
     mesh, material = canvas.data.name, canvas.active_material.name
     paint_disc(top.recad.sketch, (0.5, 0.5), 10.0, 0.0)  # a stroke not applied yet
     assert bpy.ops.recad.finish_sketch_edit() == {"FINISHED"}
     assert not canvases() and bpy.context.mode == "OBJECT" and bpy.context.active_object == result
+    assert (view.shading.type, view.shading.color_type) == ("WIREFRAME", "OBJECT")  # the viewport as it was
     assert mesh not in bpy.data.meshes and material not in bpy.data.materials
     assert top.recad.sketch.name in bpy.data.images and top.recad.sketch.packed_file is not None
     with pytest.raises(RuntimeError, match="no canvas"):
         bpy.ops.recad.finish_sketch_edit(extrusion=top.name)
+    view.shading.type, view.shading.color_type = "SOLID", "MATERIAL"  # the factory viewport, for the next tests
 
 
 def test_regenerating_removes_the_canvases_with_their_results(blender):

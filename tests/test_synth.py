@@ -389,18 +389,29 @@ def real_and_synth_stats(tmp_path_factory) -> tuple[dict, dict, float]:
     return real, synth, time.perf_counter() - start
 
 
+#: Synthetic parts are built to hold together (the training data for one-piece generation), so
+#: their one-piece shares are held to "at least the real share", not to the 10-point band.
+ONE_PIECE = "one-piece solids"
+
+
 def test_synthetic_statistics_are_within_ten_points_of_the_real_sample(real_and_synth_stats) -> None:
     real, synth, seconds = real_and_synth_stats
     print(f"import + synthesize 1000 + two dataset_stats: {seconds:.1f} s")
     assert real["models"] > 0 and synth["models"] == 1000 and not synth["unreadable"]
     comparison = compare_stats(real, synth, 0.10)
-    compared = [r for r in comparison["rows"] if r["difference"] is not None]
+    compared = [r for r in comparison["rows"] if r["difference"] is not None and r["quantity"] != ONE_PIECE]
     assert len(compared) >= 20
     failing = [r for r in compared if not r["within"]]
-    assert comparison["all_within"] and not failing, \
+    assert not failing, \
         "bins off by more than 10 points:\n" + "\n".join(
             f"  {r['quantity']} / {r['bin']}: real {r['reference']:.3f}, synth {r['other']:.3f}" for r in failing) \
         + "\n" + format_comparison(comparison)
+
+
+def test_synthetic_parts_are_one_piece_at_least_as_often_as_real_ones(real_and_synth_stats) -> None:
+    real, synth, _ = real_and_synth_stats
+    for shares in (lambda s: s["one_piece"], lambda s: s["one_piece"]["multi_extrusion"]):
+        assert shares(synth)["share"] >= shares(real)["share"]
 
 
 # --- 5. duplicate detection ---------------------------------------------------------------

@@ -37,17 +37,17 @@ from manifold3d import CrossSection, FillRule, JoinType, Manifold, OpType
 
 from .boxes import ExtrusionBox, Op, frame_matrix
 from .contours import extract_cross_section, join_pinches
-from .model import CADModel
+from .model import CADModel, Extrusion
 from .sketch import Sketch
 
 #: Smallest volume (normalized units, the model spans [-1, 1]^3) a valid solid may have.
 MIN_VOLUME = 1e-9
-#: Grid (normalized units) every prism vertex is snapped to, and the solids' tolerance:
-#: 2^-20, about a millionth of the model's half-size. A power of two keeps every grid point
-#: of [-1, 1] exact in float32, the precision STL stores. Finer grids leave vertices that
-#: the read-back weld (1e-8) merges once a part is written in source units: on the DeepCAD
-#: samples with --denormalize, 2^-22 and 2^-24 leave 7 and 20 of 296 parts non-manifold
-#: where 2^-20 leaves 3 (the pinched designs).
+#: Grid (normalized units) every prism vertex is snapped to: 2^-20, about a millionth of
+#: the model's half-size. A power of two keeps every grid point of [-1, 1] exact in float32,
+#: the precision STL stores. Finer grids leave vertices that the read-back weld (1e-8)
+#: merges once a part is written in source units. Measured on the 296 DeepCAD samples
+#: (normalized / source units valid): 2^-18 293 / 293, 2^-20 293 / 293, 2^-22 293 / 289,
+#: 2^-24 292 / 244.
 GRID = 2.0**-20
 #: A sketch's material is grown and shrunk back by this much (normalized units of its
 #: face): gaps and slivers between its regions thinner than twice this fill in. Two grid
@@ -71,14 +71,14 @@ class LoopSource(str, enum.Enum):
     CONTOUR = "contour"  # contour extraction of the finest raster, even when vectors exist
 
 
-def from_profiles(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> bool:
+def _from_profiles(sketch: Sketch, source: LoopSource) -> bool:
     """Whether the sketch is built from its vector profiles (else from its raster's contours)."""
     return bool(sketch.profiles) and source is LoopSource.AUTO
 
 
 def unit_cross_section(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> CrossSection:
     """The sketch's material in unit-square coordinates of its box face."""
-    if from_profiles(sketch, source):
+    if _from_profiles(sketch, LoopSource(source)):
         regions = [CrossSection(polys, FillRule.EvenOdd) for polys in sketch.unit_polygons()]
         return CrossSection.batch_boolean(regions, OpType.Add)
     return extract_cross_section(sketch.finest_raster)
@@ -95,9 +95,10 @@ def face_section(box: ExtrusionBox, section: CrossSection, *, raster: bool = Fal
 
     The map is t -> lo * (1 - t) + hi * t, exact at t = 0 and 1, so a full sketch covers
     exactly the face. The closing uses mitred joins, which give back every corner of an
-    outline; round joins would add arcs of vertices closer than the grid (measured: 290
-    instead of 293 of the 296 DeepCAD samples valid, and 287 in source units). Vector
-    outlines that touch at a point stay so: extruded, they are two solids sharing an edge."""
+    outline; round joins would add arcs of vertices closer than the grid (measured: 289
+    instead of 293 of the 296 DeepCAD samples valid, 273 instead of 293 in source units).
+    Vector outlines that touch at a point stay so: extruded, they are two solids sharing an
+    edge."""
     u0, u1, v0, v1 = box.face_bounds
     lo, hi = np.array([u0, v0]), np.array([u1, v1])
 
@@ -125,6 +126,13 @@ def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = 
     prism = Manifold.extrude(face_section(box, section, raster=raster), 1.0).warp_batch(lift)
     prism = prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))]))
     return prism.set_tolerance(TOLERANCE)
+
+
+def extrusion_prism(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> Manifold:
+    """One extrusion's prism, as `build_solid` makes it (empty when its sketch is)."""
+    source = LoopSource(source)
+    section = unit_cross_section(ext.sketch, source)
+    return extrusion_solid(ext.box, section, raster=not _from_profiles(ext.sketch, source))
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,17 +165,14 @@ def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
     """Build the model's Booleans in order; bad geometry is a reason, not an exception.
 
     Nothing is caught: a validated model keeps every coordinate in the unit square and
-    [-1, 1]^3, where Clipper2 and manifold3d do not raise (Clipper2's only error for
-    in-memory input, "Values exceed permitted range", needs coordinates near 1e18)."""
+    [-1, 1]^3, where Clipper2 and manifold3d do not raise. (Clipper2's error for in-memory
+    input, a RuntimeError "Values exceed permitted range", needs coordinates beyond 4.6e10;
+    manifold3d reports through `status()`; OpenCV's contour calls only see uint8 images.)"""
     result: Manifold | None = None
     for i, ext in enumerate(model.extrusions):
-        source = LoopSource(source)
-        section = unit_cross_section(ext.sketch, source)
-        if section.is_empty() or section.area() <= 0:
-            return Solid(None, "empty sketch", f"extrusion {i}")
-        prism = extrusion_solid(ext.box, section, raster=not from_profiles(ext.sketch, source))
+        prism = extrusion_prism(ext, source)
         if prism.is_empty():
-            return Solid(None, "empty sketch", f"extrusion {i}: thinner than the grid on its face")
+            return Solid(None, "empty sketch", f"extrusion {i}")
         if ext.box.op is Op.UNION:
             result = prism if result is None else result + prism
         else:

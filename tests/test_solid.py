@@ -10,7 +10,8 @@ from recad_core import solid as solid_mod
 from recad_core.boxes import Direction
 from recad_core.curves import CHORD_TOLERANCE, Arc, Line, Loop, Profile
 from recad_core.sketch import Sketch
-from recad_core.solid import GRID, MIN_VOLUME, LoopSource, build_solid, extrusion_solid, snap, unit_cross_section
+from recad_core.solid import (GRID, MIN_VOLUME, LoopSource, build_solid, extrusion_prism, extrusion_solid, snap,
+                              unit_cross_section)
 from recad_core.validity import check_part
 
 from helpers import box, circle_loop, full_raster, full_sketch, model_of, rect_loop, square_profile
@@ -320,3 +321,14 @@ def test_raster_outlines_stay_joined_on_a_face_only_a_few_grid_steps_a_pixel(see
     raster = rng.random((32, 32)) < rng.uniform(0.05, 0.95)
     checked = check_part(model_of((box((0, 0, 0), (0.1, 0.1, 0.000101), "y"), Sketch(raster))))
     assert checked.valid, checked.detail
+
+
+@pytest.mark.parametrize("source", list(LoopSource))
+def test_extrusion_prism_is_the_prism_build_solid_makes(source):
+    r = np.zeros((32, 32), bool)
+    r[10, 10] = r[11, 11] = True  # joined by a neck only on the raster path
+    for sketch in (Sketch(r), Sketch.from_profiles(SHAPES["plate with hole"], (1, 1), hi_resolution=64)):
+        model = model_of((box(LO, HI, "y"), sketch))
+        prism = extrusion_prism(model.extrusions[0], source)
+        assert prism.volume() == build_solid(model, source).volume
+        assert prism.num_vert() == build_solid(model, source).manifold.num_vert()

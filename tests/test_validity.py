@@ -23,12 +23,15 @@ from recad_core.validity import check_part, read_back
 from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 
 DEEPCAD_SAMPLES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "deepcad_samples"
-#: Samples whose design has solids that touch only along edges, like two cubes sharing an
-#: edge: no tolerance can tell merged from apart, so the check must report them. 00340253:
-#: a plate that meets a U-shaped block only along the edges of its channel; 00820585: a
-#: panel that meets two others only along an edge; 00120317: a cut whose arc is tangent to
-#: an earlier hole (the arc and the hole's circle are also sampled at different angles).
-DEEPCAD_PINCHED_BY_DESIGN = {"00120317", "00340253", "00820585"}
+#: The imported samples that are still pinched, each with why. Two are pinched by design,
+#: like two cubes sharing an edge: no tolerance can tell merged from apart there, so the
+#: check must report them. 00340253: a plate that meets a U-shaped block only along the
+#: edges of its channel; 00820585: a panel that meets two others only along edges. One is
+#: not: 00120317 cuts a slot whose arc is the upper half of an earlier hole's circle, and
+#: the arc and the circle, in two sketches of different frame sizes, are sampled at
+#: different angles (curves.py); the slivers between the two polygons meet at their common
+#: quarter points.
+DEEPCAD_PINCHED = {"00120317", "00340253", "00820585"}
 
 
 def unit_cube(lo=(0.0, 0.0, 0.0)):
@@ -161,9 +164,8 @@ def deepcad_models(tmp_path_factory):
     return {recad_json.model_id(p): recad_json.load(p) for p in sorted(out.rglob("*" + recad_json.SUFFIX))}
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("denormalize", [False, True], ids=["normalized", "source units"])
-def test_every_imported_deepcad_sample_is_valid_but_the_pinched_designs(deepcad_models, denormalize):
+def test_every_imported_deepcad_sample_but_the_pinched_ones_is_valid(deepcad_models, denormalize):
     invalid = {}
     for name, model in deepcad_models.items():
         checked = check_part(model, denormalize=denormalize)
@@ -172,10 +174,9 @@ def test_every_imported_deepcad_sample_is_valid_but_the_pinched_designs(deepcad_
             continue
         back = welded(checked.data, "stl")
         assert back.is_watertight and back.is_winding_consistent, name
-    assert invalid == {name: "non-manifold edges" for name in DEEPCAD_PINCHED_BY_DESIGN}
+    assert invalid == {name: "non-manifold edges" for name in DEEPCAD_PINCHED}
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("source", list(LoopSource))
 def test_synthetic_parts_are_valid(source):
     for i in range(300):

@@ -91,10 +91,10 @@ def _convert(job: _Job) -> dict:
     return out
 
 
-def _bar(progress: bool, total: int, desc: str):
+def _bar(progress: bool, total: int, desc: str, unit: str):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="model" if desc == "import" else "file", disable=not progress)
+    return tqdm(total=total, desc=desc, unit=unit, disable=not progress)
 
 
 def import_fusion360(src: str | Path, out: str | Path, *, split_table: dict | None = None,
@@ -115,7 +115,7 @@ def import_fusion360(src: str | Path, out: str | Path, *, split_table: dict | No
     pool = get_context("spawn").Pool(workers) if workers > 1 else None
     try:
         mapper = pool.imap if pool else map
-        with _bar(progress, len(files), "read") as bar:
+        with _bar(progress, len(files), "read", "file") as bar:
             batches = []
             for batch in mapper(_read, [(str(p), r) for p, r in zip(files, rel)]):
                 batches.append(batch)
@@ -143,7 +143,7 @@ def import_fusion360(src: str | Path, out: str | Path, *, split_table: dict | No
                     jobs.append(_Job(spec, batch["file"], batch["reference"][spec.id], str(target)))
                 seen.add(spec.id)
         results = []
-        with _bar(progress, len(jobs), "import") as bar:
+        with _bar(progress, len(jobs), "import", "model") as bar:
             for result in (pool.imap(_convert, jobs, chunksize=CHUNK) if pool else map(_convert, jobs)):
                 results.append(result)
                 bar.update()

@@ -18,9 +18,9 @@ from .contours import extract_profiles
 from .curves import Circle, Profile
 from .errors import RecadFileError
 from .model import CADModel
+from .pieces import one_piece
 from .recad_json import SUFFIX, load
 from .sketch import Sketch
-from .solid import build_solid
 
 #: Face aspect bins (long side / short side): each bin holds values up to its upper edge.
 ASPECT_BINS = (("1", 1.0), ("1-2", 2.0), ("2-4", 4.0), ("4-8", 8.0), (">8", float("inf")))
@@ -88,12 +88,6 @@ def _face_aspect(box: ExtrusionBox) -> float:
     return max(du, dv) / min(du, dv)
 
 
-def _one_piece(model: CADModel) -> bool | None:
-    """Whether the model's solid is one connected piece; None when it does not build."""
-    solid = build_solid(model)
-    return len(solid.manifold.decompose()) == 1 if solid.valid else None
-
-
 def _piece_shares(pieces: Counter, key: str) -> dict:
     solids = pieces[key, True] + pieces[key, False]
     return {"solids": solids, "one_piece": pieces[key, True],
@@ -113,7 +107,7 @@ def dataset_stats(root: str | Path) -> dict:
             continue
         models += 1
         per_model[len(item)] += 1
-        one = _one_piece(item)
+        one = one_piece(item)
         if one is not None:
             pieces["all", one] += 1
             if len(item) > 1:

@@ -10,6 +10,11 @@ MODE = "retrieval"
 BATCH_SIZE = 256
 DEVICE = "cpu"
 SEED = 0
+#: Candidates drawn for one model before it counts as invalid with its last reason (the
+#: one-piece rule draws again when a candidate falls into pieces or leaves its box unfilled).
+MAX_CANDIDATES = 8
+#: The rule is on unless a run allows pieces (recad generate --allow-pieces).
+ALLOW_PIECES = False
 
 # --- output ----------------------------------------------------------------------------------
 MESH_FORMAT = "stl"

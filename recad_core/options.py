@@ -83,7 +83,9 @@ def guidance_text(guidance: Guidance) -> str:
 @dataclass(frozen=True)
 class Sampling:
     """How models are sampled. `guidance` fixes the number and kinds of the extrusions;
-    `device` is where the networks run (a pipeline is loaded there)."""
+    `device` is where the networks run (a pipeline is loaded there). A candidate that falls
+    into pieces is drawn again (`pieces.PieceRule`) unless `allow_pieces`, up to
+    `max_candidates` per model."""
 
     steps: int = defaults.STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)
@@ -91,10 +93,15 @@ class Sampling:
     guidance: Guidance | None = None
     batch_size: int = defaults.BATCH_SIZE
     device: str = defaults.DEVICE
+    allow_pieces: bool = defaults.ALLOW_PIECES
+    max_candidates: int = defaults.MAX_CANDIDATES
 
     def __post_init__(self) -> None:
         _positive(self.steps, "the number of sampling steps")
         _positive(self.batch_size, "the batch size")
+        _positive(self.max_candidates, "the number of candidates per model")
+        if not isinstance(self.allow_pieces, bool):
+            raise ValidationError(f"allow_pieces must be true or false, got {self.allow_pieces!r}")
         object.__setattr__(self, "sampler", _enum(Sampler, self.sampler, "sampler"))
         object.__setattr__(self, "mode", _enum(Mode, self.mode, "sketch mode"))
         if self.guidance is not None:
@@ -105,7 +112,8 @@ class Sampling:
     def to_dict(self) -> dict:
         return {"steps": self.steps, "sampler": self.sampler.value, "mode": self.mode.value,
                 "guidance": guidance_text(self.guidance) if self.guidance else None,
-                "batch_size": self.batch_size, "device": self.device}
+                "batch_size": self.batch_size, "device": self.device, "allow_pieces": self.allow_pieces,
+                "max_candidates": self.max_candidates}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Sampling":
@@ -118,7 +126,9 @@ class Sampling:
             raise ValidationError(f"guidance must be text like z:union,x:subtract, got {guidance!r}")
         return cls(steps=data.get("steps", defaults.STEPS), sampler=data.get("sampler", defaults.SAMPLER),
                    mode=data.get("mode", defaults.MODE), guidance=parse_guidance(guidance) if guidance else None,
-                   batch_size=data.get("batch_size", defaults.BATCH_SIZE), device=data.get("device", defaults.DEVICE))
+                   batch_size=data.get("batch_size", defaults.BATCH_SIZE), device=data.get("device", defaults.DEVICE),
+                   allow_pieces=data.get("allow_pieces", defaults.ALLOW_PIECES),
+                   max_candidates=data.get("max_candidates", defaults.MAX_CANDIDATES))
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,16 @@
 """RecadPipeline: the sketch VAE, the two denoisers, their noise schedule and the retrieval
 database, and the one entry point that composes them (unconditional, guided, box-conditional
-and completion), plus sketch interpolation.
+and completion), drawing candidates until a judge accepts one (`draw`), plus sketch
+interpolation.
 
 Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the latent
 sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
 default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
 decoded raster's contours (`Mode.CONTOUR`). A model's padding copies are collapsed, and
-its Booleans are built unions first, then subtracts.
+its Booleans are built unions first, then subtracts. A sampled box is fitted to its
+sketch's material (`pieces.fit_to_sketch`), so a saved box is the extrusion's true extent.
+
+Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
 
 Saved layout (`save_pretrained` / `from_pretrained`): the index `recad_pipeline.json`
 (format version, `n_max`, and each component's folder), `vae/`, `box_denoiser/`,
@@ -20,7 +24,8 @@ from __future__ import annotations
 import json
 import time
 from collections import Counter
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +39,7 @@ from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
 from .options import Conditioning, Mode, Sampling
+from .pieces import fit_to_sketch
 from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
@@ -62,6 +68,38 @@ class Generated:
 
     model: CADModel | None
     reason: str | None = None
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A judge's answer on one candidate: what it keeps (accepted), or why not and whether
+    another candidate of the same model should be drawn."""
+
+    kept: object | None = None
+    reason: str | None = None
+    detail: str = ""
+    redraw: bool = False
+
+
+@dataclass
+class Drawn:
+    """One model's outcome of `RecadPipeline.draw`: the last verdict (one asking for a
+    redraw when the model ran out of candidates), how many candidates were drawn, and the
+    reasons of every candidate the judge sent back."""
+
+    index: int
+    verdict: Verdict
+    candidates: int
+    dropped: Counter = field(default_factory=Counter)
+
+
+#: judge(model index, candidate) -> Verdict
+Judge = Callable[[int, Generated], Verdict]
+
+
+def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
+    """The noise stream of candidate `candidate` of model `index`."""
+    return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
 
 
 def _load_part(cls, folder: Path):
@@ -246,17 +284,44 @@ class RecadPipeline:
 
     def generate(self, count: int, *, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
                  conditioning: Conditioning = Conditioning(), start: int = 0) -> list[Generated]:
-        """Models start .. start+count-1 of `seed`, in batches of `sampling.batch_size`.
-        Model i draws its noise from (seed, i) alone. With `sampling.guidance` the number
-        and kinds of extrusions are given; `conditioning` gives their number only (the kinds
-        are drawn from the training parts with that many), or the boxes (only sketches are
-        sampled), or a partial model whose extrusions are kept and added to."""
+        """The first candidates of models start .. start+count-1 of `seed`, in batches of
+        `sampling.batch_size`, with no judge. Model i draws its noise from (seed, i) alone.
+        With `sampling.guidance` the number and kinds of extrusions are given; `conditioning`
+        gives their number only (the kinds are drawn from the training parts with that
+        many), or the boxes (only sketches are sampled), or a partial model whose
+        extrusions are kept and added to."""
         self.check_options(sampling, conditioning)
         results: list[Generated] = []
         for first in range(start, start + count, sampling.batch_size):
             indices = list(range(first, min(first + sampling.batch_size, start + count)))
-            results += self._batch(indices, seed, sampling, conditioning)
+            results += self._batch(indices, seed, sampling, conditioning, 0)
         return results
+
+    def draw(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
+             judge: Judge) -> list[Drawn]:
+        """Models `indices`, in batches of `sampling.batch_size` taken in order: each batch
+        samples candidate 0 of all its models, then candidate 1 of those the judge wants
+        drawn again, and so on, up to `sampling.max_candidates`. A model's outcome depends
+        on (seed, its index) and its batch alone, so a batch sampled again gives it again."""
+        self.check_options(sampling, conditioning)
+        out: list[Drawn] = []
+        for first in range(0, len(indices), sampling.batch_size):
+            batch = {i: Drawn(i, Verdict(), 0) for i in indices[first:first + sampling.batch_size]}
+            pending = list(batch)
+            for candidate in range(sampling.max_candidates):
+                if not pending:
+                    break
+                results = self._batch(pending, seed, sampling, conditioning, candidate)
+                again = []
+                for i, generated in zip(pending, results):
+                    drawn = batch[i]
+                    drawn.verdict, drawn.candidates = judge(i, generated), candidate + 1
+                    if drawn.verdict.redraw:
+                        drawn.dropped[drawn.verdict.reason] += 1
+                        again.append(i)
+                pending = again
+            out += batch.values()
+        return out
 
     def _items(self, rng: np.random.Generator, sampling: Sampling, conditioning: Conditioning,
                fixed: list[Extrusion]) -> list[tuple[Direction, Op]]:
@@ -275,10 +340,11 @@ class RecadPipeline:
                 extra.remove(item)
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
-    def _batch(self, indices: list[int], seed: int, sampling: Sampling, conditioning: Conditioning) -> list[Generated]:
+    def _batch(self, indices: list[int], seed: int, sampling: Sampling, conditioning: Conditioning,
+               candidate: int) -> list[Generated]:
         n = len(indices)
         boxes = conditioning.boxes
-        rngs = [np.random.default_rng([seed, i]) for i in indices]
+        rngs = [candidate_rng(seed, i, candidate) for i in indices]
         generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
         fixed = [] if conditioning.complete is None else list(conditioning.complete.extrusions)
         given = fixed or list(boxes or [])
@@ -316,7 +382,7 @@ class RecadPipeline:
         clock = self._lap("sketches", clock)
         sketches = self.decode_sketches(latents.reshape(-1, 3, 4, 4), sampling.mode)
         out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[b * self.n_max:(b + 1) * self.n_max],
-                              sources[b], given, conditioning.normalization, seed, i)
+                              sources[b], given, conditioning.normalization, seed, i, candidate)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
@@ -326,11 +392,12 @@ class RecadPipeline:
         self.timings[stage] += now - since
         return now
 
-    def _assemble(self, coords, guide, sketches, source, given, normalization, seed, index) -> Generated:
+    def _assemble(self, coords, guide, sketches, source, given, normalization, seed, index, candidate) -> Generated:
         """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
         when box-conditional) keep their order and values; each sampled item takes the first of
-        its slots (the others are padding copies) with a usable box and sketch; two sampled
-        items that came out as the same box are one. Sampled items follow, unions first."""
+        its slots (the others are padding copies) with a usable box and sketch, the box fitted to
+        the sketch; two sampled items that came out as the same box are one. Sampled items
+        follow, unions first."""
         extrusions = []
         for i, item in enumerate(given):
             if isinstance(item, Extrusion):
@@ -344,20 +411,22 @@ class RecadPipeline:
         for i in sorted(set(source) - set(range(len(given)))):
             for slot in (s for s, src in enumerate(source) if src == i):
                 box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
-                if box is not None and sketches[slot] is not None:
-                    chosen.append((slot, box))
+                usable = box is not None and sketches[slot] is not None
+                fitted = fit_to_sketch(box, sketches[slot], MIN_BOX_SIZE) if usable else None
+                if fitted is not None:
+                    chosen.append((slot, fitted))
                     break
         kept = enc.collapse_duplicates(np.array([coords[s] for s, _ in chosen]).reshape(-1, enc.COORDS),
                                        np.array([guide[s] for s, _ in chosen]).reshape(-1, enc.GUIDES),
                                        DUPLICATE_TOLERANCE)
         new = [chosen[k] for k in kept]
-        new.sort(key=lambda sb: sb[1].op is Op.SUBTRACT)  # stable: unions first, then cuts
-        extrusions += [Extrusion(box, sketches[slot]) for slot, box in new]
+        new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
+        extrusions += [extrusion for _, extrusion in new]
         if given and isinstance(given[0], Extrusion) and not new:
             return Generated(None, "nothing added")
         if not extrusions or extrusions[0].box.op is not Op.UNION:
             return Generated(None, "no union box")
-        provenance = {"source": "recad.generate", "seed": seed, "index": index}
+        provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
         return Generated(CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}"))
 
     # --- interpolation ------------------------------------------------------------------

@@ -8,13 +8,24 @@ normalization (box-conditional: the user's units; completion: the partial model'
 normalized. An invalid model is counted in the summary by reason, never aborts the run, and
 leaves no file (a stale one from an earlier run is removed).
 
-Model n draws its noise from (seed, n) alone. Batches are aligned: batch k covers indices
-[k * batch_size, min((k + 1) * batch_size, count)), so a resumed run repeats the same
-batched forward passes and every model is byte-identical to the one an uninterrupted run
-(or `RecadPipeline.generate(count, ...)`) makes. `resume=True` skips the indices whose files
-exist (or that `OUT/.progress.json` records as invalid with the same options) and does
-not sample a batch at all when every index in it is done; a batch with some indices left
-is sampled whole and only the missing indices are written. Every write is atomic.
+One piece (`pieces.PieceRule`): unless the options allow pieces, a candidate whose solid
+falls into several pieces is dropped and the model's next candidate is drawn; from noise and
+for completion always, for a box layout when its union boxes form one connected group (the
+summary says why pieces were allowed otherwise). A layout's sketches must reach all four
+sides of their boxes (`does not fill its box`), pieces allowed or not. A model whose
+`max_candidates` are all dropped is invalid with its last reason; a candidate that is not a
+valid part ends its model as invalid (so Valid stays the share of models that build). The
+summary counts the dropped candidates by reason and the candidates drawn per kept model.
+
+Candidate k of model n draws its noise from (seed, n, k) alone. Batches are aligned: batch
+j covers indices [j * batch_size, min((j + 1) * batch_size, count)) and draws its rounds of
+candidates whole (`RecadPipeline.draw`), so a resumed run repeats the same batched forward
+passes and every model is byte-identical to the one an uninterrupted run makes (with pieces
+allowed, the one `RecadPipeline.generate(count, ...)` makes). `resume=True` skips the
+indices whose files exist (or that `OUT/.progress.json` records as invalid with the same
+options) and does not sample a batch at all when every index in it is done; a batch with
+some indices left is sampled whole and only the missing indices are written. Every write is
+atomic.
 """
 
 from __future__ import annotations
@@ -33,7 +44,8 @@ from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..mesh_export import FORMATS
 from ..options import Conditioning, Sampling
-from ..pipeline import STAGES, RecadPipeline
+from ..pieces import PieceRule
+from ..pipeline import STAGES, Generated, RecadPipeline, Verdict
 from ..recad_json import SUFFIX, read_json, save
 from ..validity import CHECK_FORMAT, check_part
 
@@ -73,9 +85,24 @@ def _stored_options(path: Path, stored) -> dict:
                        sampling=sampling, conditioning=conditioning)
 
 
-def _read_progress(path: Path) -> tuple[dict, dict[int, tuple[str, str]]] | None:
-    """(the stored options, index -> (reason, detail) of the invalid models), or None when
-    there is no progress file."""
+def _read_candidates(path: Path, data) -> dict[int, tuple[int, Counter]]:
+    """index -> (candidates drawn, dropped reasons), as a progress file records them."""
+    if not isinstance(data, dict):
+        raise RecadFileError(f"{path}: \"candidates\" is not an object")
+    out = {}
+    for key, value in data.items():
+        drawn = value.get("drawn") if isinstance(value, dict) else None
+        dropped = value.get("dropped", {}) if isinstance(value, dict) else None
+        if not (key.isdigit() and isinstance(drawn, int) and drawn >= 1 and isinstance(dropped, dict)
+                and all(isinstance(n, int) for n in dropped.values())):
+            raise RecadFileError(f"{path}: candidates entry {key!r} is not an index with drawn and dropped counts")
+        out[int(key)] = (drawn, Counter(dropped))
+    return out
+
+
+def _read_progress(path: Path) -> tuple[dict, dict[int, tuple[str, str]], dict[int, tuple[int, Counter]]] | None:
+    """(the stored options, index -> (reason, detail) of the invalid models, index ->
+    (candidates, dropped reasons)), or None when there is no progress file."""
     if not path.exists():
         return None
     try:
@@ -90,7 +117,7 @@ def _read_progress(path: Path) -> tuple[dict, dict[int, tuple[str, str]]] | None
             if not (key.isdigit() and isinstance(value, dict) and isinstance(value.get("reason"), str)):
                 raise RecadFileError(f"{path}: failed entry {key!r} is not an index with a reason")
             record[int(key)] = (value["reason"], str(value.get("detail", "")))
-        return _stored_options(path, data.get("options")), record
+        return _stored_options(path, data.get("options")), record, _read_candidates(path, data.get("candidates", {}))
     except RecadFileError as exc:
         raise RecadFileError(f"cannot resume: {exc}; delete {path} to resume from the files alone") from None
 
@@ -118,8 +145,10 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     out = Path(out)
     options = run_options(count=count, seed=seed, fmt=fmt, sampling=sampling, conditioning=conditioning)
     progress_path = out / PROGRESS_FILE
+    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=sampling.allow_pieces)
 
     failed: dict[int, tuple[str, str]] = {}
+    drawn: dict[int, tuple[int, Counter]] = {}  # index -> (candidates, dropped reasons)
     done: set[int] = set()
     if resume:
         record = _read_progress(progress_path)
@@ -128,46 +157,69 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
             if mismatch:
                 raise ValidationError(f"cannot resume in {out}: it holds a run with other options ({mismatch}); "
                                       f"use another output folder or leave out resume")
-        earlier = record[1] if record else {}
+        earlier, earlier_drawn = (record[1], record[2]) if record else ({}, {})
         for i in range(count):
             if all(p.exists() for p in output_paths(out, i, fmt)):
                 done.add(i)
             elif i in earlier:
                 done.add(i)
                 failed[i] = earlier[i]
+            if i in done and i in earlier_drawn:
+                drawn[i] = earlier_drawn[i]
     skipped = len(done)
     out.mkdir(parents=True, exist_ok=True)
 
     def save_progress() -> None:
         write_atomic(progress_path, json.dumps({
             "options": options, "valid": sorted(done - failed.keys()),
-            "failed": {str(i): {"reason": r, "detail": d} for i, (r, d) in sorted(failed.items())}}) + "\n")
+            "failed": {str(i): {"reason": r, "detail": d} for i, (r, d) in sorted(failed.items())},
+            "candidates": {str(i): {"drawn": k, "dropped": dict(sorted(c.items()))}
+                           for i, (k, c) in sorted(drawn.items())}}) + "\n")
 
     timings_before = Counter(pipeline.timings)
     geometry = 0.0
     batches = 0
     clock = time.perf_counter()
     check_fmt = CHECK_FORMAT if fmt == JSON_ONLY else fmt
+
+    def judge(i: int, generated: Generated) -> Verdict:
+        nonlocal geometry
+        if generated.model is None:
+            return Verdict(reason=generated.reason or "no model")
+        model = replace(generated.model, id=str(i))
+        t0 = time.perf_counter()
+        try:
+            problem = rule.sketch_problem(model)
+            if problem:
+                return Verdict(reason=problem[0], detail=problem[1], redraw=True)
+            checked = check_part(model, fmt=check_fmt, denormalize=conditioning.denormalize)
+            if not checked.valid:
+                return Verdict(reason=checked.reason, detail=checked.detail)
+            problem = rule.solid_problem(checked.solid.manifold)
+            if problem:
+                return Verdict(reason=problem[0], detail=problem[1], redraw=True)
+            return Verdict(kept=(model, checked))
+        finally:
+            geometry += time.perf_counter() - t0
+
     bar = tqdm(total=count, initial=skipped, unit="model", desc="generate", file=sys.stderr, disable=not progress)
     try:
         for start in range(0, count, sampling.batch_size):
             n = min(sampling.batch_size, count - start)
-            todo = [i for i in range(start, start + n) if i not in done]
-            if not todo:
+            if all(i in done for i in range(start, start + n)):
                 continue
-            results = pipeline.generate(n, seed=seed, sampling=sampling, conditioning=conditioning, start=start)
+            results = pipeline.draw(list(range(start, start + n)), seed=seed, sampling=sampling,
+                                    conditioning=conditioning, judge=judge)
             batches += 1
-            for i in todo:
-                generated = results[i - start]
+            for outcome in results:
+                i = outcome.index
+                drawn[i] = (outcome.candidates, outcome.dropped)
+                if i in done:
+                    continue
                 paths = output_paths(out, i, fmt)
-                problem = (generated.reason or "no model", "") if generated.model is None else None
-                if problem is None:
-                    model = replace(generated.model, id=str(i))
-                    t0 = time.perf_counter()
-                    checked = check_part(model, fmt=check_fmt, denormalize=conditioning.denormalize)
-                    geometry += time.perf_counter() - t0
-                    problem = None if checked.valid else (checked.reason, checked.detail)
-                if problem is None:
+                verdict = outcome.verdict
+                if verdict.kept is not None:
+                    model, checked = verdict.kept
                     if fmt != JSON_ONLY:
                         write_atomic(paths[1], checked.data)
                     save(model, paths[0])
@@ -175,7 +227,7 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
                 else:
                     for p in paths:  # no stale file from an earlier run may stand for an invalid model
                         p.unlink(missing_ok=True)
-                    failed[i] = problem
+                    failed[i] = (verdict.reason, verdict.detail)
                 done.add(i)
                 bar.update()
             save_progress()
@@ -190,11 +242,24 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     invalid = Counter(reason for reason, _ in failed.values())
     summary = {"out": str(out), "total": count, "valid": count - len(failed),
                "invalid": dict(sorted(invalid.items())), "skipped": skipped, "generated": count - skipped,
-               "batches_sampled": batches, "seconds": seconds, "wall_seconds": wall,
+               "batches_sampled": batches, "one_piece_rule": rule.describe(),
+               "candidates": candidate_summary(drawn, failed, count), "seconds": seconds, "wall_seconds": wall,
                "options": {**options, **(info or {})},
                "failures": [{"index": i, "reason": r, "detail": d} for i, (r, d) in sorted(failed.items())]}
     write_atomic(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def candidate_summary(drawn: dict[int, tuple[int, Counter]], failed: dict, count: int) -> dict:
+    """Candidates drawn and dropped over the models with a record (a run resumed from its
+    files alone has none for the models done before)."""
+    kept = [k for i, (k, _) in drawn.items() if i not in failed]
+    total = sum(k for k, _ in drawn.values())
+    dropped = sum((c for _, c in drawn.values()), Counter())
+    return {"drawn": total, "models": len(drawn), "unrecorded": count - len(drawn),
+            "dropped": dict(sorted(dropped.items())),
+            "per_kept_model": total / len(kept) if kept else None,
+            "kept_at": {str(k): n for k, n in sorted(Counter(kept).items())}}
 
 
 def format_summary(summary: dict) -> str:
@@ -204,6 +269,13 @@ def format_summary(summary: dict) -> str:
         lines.append(f"  resumed: {summary['skipped']} done earlier, {summary['generated']} now")
     for reason, n in sorted(summary["invalid"].items(), key=lambda kv: (-kv[1], kv[0])):
         lines.append(f"  invalid {n:>6}  {reason}")
+    c, rule = summary["candidates"], summary["one_piece_rule"]
+    dropped = ", ".join(f"{n} {reason}" for reason, n in sorted(c["dropped"].items(), key=lambda kv: (-kv[1], kv[0])))
+    per_kept = f"{c['per_kept_model']:.3f}" if c["per_kept_model"] is not None else "-"
+    lines.append(f"  candidates: {c['drawn']} drawn, {per_kept} per kept model"
+                 + (f"; dropped {dropped}" if dropped else ""))
+    if not rule["one_piece"]:
+        lines.append(f"  pieces allowed: {rule['pieces_allowed_because']}")
     s = summary["seconds"]
     lines.append("  seconds: " + ", ".join(f"{k} {s[k]:.2f}" for k in SUMMARY_STAGES)
                  + f" (wall {summary['wall_seconds']:.2f})")

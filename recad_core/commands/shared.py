@@ -68,7 +68,8 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> None:
-    """--steps, --sampler, --mode and --batch-size; `prefix` starts their help (e.g. "--generate: ")."""
+    """--steps, --sampler, --mode, --batch-size, --allow-pieces and --max-candidates; `prefix`
+    starts their help (e.g. "--generate: ")."""
     p.add_argument("--steps", type=positive_int, default=defaults.STEPS, metavar="K",
                    help=f"{prefix}sampling steps ({defaults.STEPS})")
     p.add_argument("--sampler", choices=[s.value for s in Sampler], default=defaults.SAMPLER,
@@ -78,12 +79,17 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> Non
                         f"contours ({defaults.MODE})")
     p.add_argument("--batch-size", type=positive_int, default=defaults.BATCH_SIZE, metavar="B",
                    help=f"{prefix}models per batch ({defaults.BATCH_SIZE})")
+    p.add_argument("--allow-pieces", action="store_true", default=defaults.ALLOW_PIECES,
+                   help=f"{prefix}keep parts that fall into several pieces (by default such a candidate is "
+                        f"dropped and another drawn, except for a box layout of separate groups)")
+    p.add_argument("--max-candidates", type=positive_int, default=defaults.MAX_CANDIDATES, metavar="K",
+                   help=f"{prefix}candidates drawn per model before it counts as invalid ({defaults.MAX_CANDIDATES})")
 
 
 def sampling_of(args: argparse.Namespace, **given) -> Sampling:
     """The Sampling the parsed options describe (`given` overrides or adds fields, e.g. guidance)."""
     fields = {"steps": args.steps, "sampler": args.sampler, "mode": args.mode, "batch_size": args.batch_size,
-              "device": args.device}
+              "device": args.device, "allow_pieces": args.allow_pieces, "max_candidates": args.max_candidates}
     return Sampling(**{**fields, **given})
 
 

@@ -334,7 +334,7 @@ def test_a_tilted_sketch_plane_and_an_open_loop_are_skipped():
 
 def test_a_rational_quadratic_b_spline_is_evaluated_exactly():
     # the quarter circle: weights 1, sqrt(2)/2, 1 on the corner of the unit square
-    pts = nurbs_polyline([(1, 0), (1, 1), (0, 1)], [1, math.sqrt(0.5), 1], [0, 0, 0, 1, 1, 1], 2, 1e-4)
+    pts = nurbs_polyline([(1, 0), (1, 1), (0, 1)], [1, math.sqrt(0.5), 1], [0, 0, 0, 1, 1, 1], 2, tolerance=1e-4)
     np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), 1.0, atol=1e-12)
     np.testing.assert_allclose([pts[0], pts[-1]], [[1, 0], [0, 1]], atol=1e-12)
     mids = (pts[:-1] + pts[1:]) / 2
@@ -343,11 +343,11 @@ def test_a_rational_quadratic_b_spline_is_evaluated_exactly():
 
 def test_a_malformed_nurbs_is_a_skip_not_a_crash():
     with pytest.raises(ImportSkip, match="malformed NURBS"):
-        nurbs_polyline([(0, 0), (1, 1)], [1, 1], [0, 0, 1], 1, 1e-3)
+        nurbs_polyline([(0, 0), (1, 1)], [1, 1], [0, 0, 1], 1, tolerance=1e-3)
 
 
 def test_an_elliptical_arc_runs_counter_clockwise_from_its_parametric_start():
-    pts = ellipse_polyline((1, 2), 3, 1, 0.0, math.pi, math.radians(90), 1e-4)
+    pts = ellipse_polyline((1, 2), 3, 1, 0.0, math.pi, rotation=math.radians(90), tolerance=1e-4)
     np.testing.assert_allclose(pts[0], [1, 5], atol=1e-12)   # (3, 0) turned by 90 degrees
     np.testing.assert_allclose(pts[-1], [1, -1], atol=1e-12)
     local = pts - (1, 2)

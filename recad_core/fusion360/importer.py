@@ -126,12 +126,15 @@ def import_fusion360(src: str | Path, out: str | Path, *, split_table: dict | No
                 continue
             for model_id, reason, detail in batch["rejected"]:
                 skipped.append({"id": model_id, "file": batch["file"], "reason": reason, "detail": detail})
+                split = table.split_of(model_id) if table else hashed_split(model_id, fractions)
+                if split is not None:
+                    splits.setdefault(model_id, split)
                 seen.add(model_id)
             for spec in batch["models"]:
                 entry = {"id": spec.id, "file": batch["file"]}
                 split = table.split_of(spec.id) if table else hashed_split(spec.id, fractions)
                 if split is not None:
-                    splits[spec.id] = split
+                    splits.setdefault(spec.id, split)
                 if spec.id in seen:
                     skipped.append({**entry, "reason": "duplicate id", "detail": "an earlier file defines it"})
                 elif split is None:

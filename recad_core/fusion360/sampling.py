@@ -51,7 +51,7 @@ def refine(curve: Callable[[np.ndarray], np.ndarray], breaks: np.ndarray, tolera
     return points
 
 
-def nurbs_polyline(control_points, weights, knots, degree: int, tolerance: float) -> np.ndarray:
+def nurbs_polyline(control_points, weights, knots, degree: int, *, tolerance: float) -> np.ndarray:
     """The rational B-spline's points from its start to its end (OpenCASCADE's
     non-periodic `Geom_BSplineCurve` of these poles, weights and full knot vector)."""
     ctrl = np.asarray(control_points, dtype=np.float64)
@@ -79,8 +79,8 @@ def nurbs_polyline(control_points, weights, knots, degree: int, tolerance: float
     return refine(curve, breaks, tolerance)
 
 
-def ellipse_polyline(center, x_radius: float, y_radius: float, start: float, sweep: float,
-                     rotation: float, tolerance: float) -> np.ndarray:
+def ellipse_polyline(center, x_radius: float, y_radius: float, start: float, sweep: float, *,
+                     rotation: float = 0.0, tolerance: float) -> np.ndarray:
     """Points of the ellipse arc at parametric angles start .. start + sweep (radians,
     counter-clockwise for a positive sweep), its axes turned by `rotation` radians."""
     if not (x_radius > 0 and y_radius > 0 and math.isfinite(x_radius) and math.isfinite(y_radius)):

@@ -130,11 +130,10 @@ def _curves(spec, plane: _Plane, line: int) -> list[Curve]:
             circle = CenterArcSpec(spec.center, spec.x_radius, spec.start_angle + spec.rotation, sweep)
             return _curves(circle, plane, line)
         pts = ellipse_polyline(spec.center, spec.x_radius, spec.y_radius, math.radians(spec.start_angle),
-                               math.radians(sweep), math.radians(spec.rotation), _tolerance(spec))
+                               math.radians(sweep), rotation=math.radians(spec.rotation), tolerance=_tolerance(spec))
         return _polyline(uv(pts[:-1] if full else pts), closed=full)
-    return _polyline(uv(nurbs_polyline(spec.control_points, spec.weights, spec.knots, spec.degree,
-                                           _tolerance(spec))),
-                     closed=False)
+    points = nurbs_polyline(spec.control_points, spec.weights, spec.knots, spec.degree, tolerance=_tolerance(spec))
+    return _polyline(uv(points), closed=False)
 
 
 def _components(curves: list[Curve]) -> list[list[Curve]]:

@@ -14,7 +14,7 @@ from manifold3d import Manifold
 from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel
 from ..recad_core.recad_json import dumps, model_from_dict
-from ..recad_core.solid import extrusion_solid, unit_cross_section
+from ..recad_core.solid import extrusion_prism
 from .canvas import fit_canvas, remove_canvas
 from .images import IMAGE_RESOLUTION, face_size, new_sketch_image, sketch_raster, write_raster
 from .properties import TAG, canvas_of, extrusions_of
@@ -59,8 +59,7 @@ def _new_object(name: str, manifold: Manifold, model: CADModel, collection, role
 
 
 def _extrusion_manifold(model: CADModel, index: int) -> Manifold:
-    ext = model.extrusions[index]
-    return extrusion_solid(ext.box, unit_cross_section(ext.sketch))
+    return extrusion_prism(model.extrusions[index])
 
 
 def _set_extrusion(obj, model: CADModel, index: int) -> None:

@@ -23,7 +23,7 @@ from ..dedup import model_key
 from ..errors import ValidationError
 from ..model import CADModel
 from ..normalize import SourceExtrusion, normalized_model
-from ..solid import extrusion_solid, unit_cross_section
+from ..solid import extrusion_prism
 from .families import pick
 from .patterns import PATTERNS
 
@@ -54,7 +54,7 @@ def assembly_problem(model: CADModel, allow_pieces: bool = False) -> str | None:
     separate regions only when `allow_pieces` (a pattern that means it); after that every
     union must add material and touch what is there, every cut must remove something (also
     at the end: a later cut may swallow an earlier one), and no step may split off a piece."""
-    prisms = [extrusion_solid(e.box, unit_cross_section(e.sketch)) for e in model.extrusions]
+    prisms = [extrusion_prism(e) for e in model.extrusions]
     ops = [e.box.op for e in model.extrusions]
     if any(p.is_empty() or p.volume() <= 0 for p in prisms):
         return "an extrusion is empty"

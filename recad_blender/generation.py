@@ -2,7 +2,9 @@
 (from noise or from box empties), complete, apply a sketch edit, interpolate, export.
 Each raises ValidationError / RecadFileError with a message for the user and changes the
 scene only once it has something valid to put there: every part that reaches the scene or a
-file passed `validity.check_part`, the one definition of a valid part."""
+file passed `validity.check_part`, the one definition of a valid part, and the one-piece rule
+of `recad generate` (`pieces.PieceRule`: one piece unless allowed or a layout of separate
+groups; a layout's sketches fill their boxes)."""
 
 from __future__ import annotations
 
@@ -11,16 +13,18 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from mathutils import Matrix
 
+from ..recad_core import defaults
 from ..recad_core.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel, Extrusion, Normalization
 from ..recad_core.normalize import normalized_boxes
 from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
+from ..recad_core.pieces import PieceRule
 from ..recad_core.recad_json import write_atomic
 from ..recad_core.validity import check_part
 from . import model_loader
@@ -29,10 +33,11 @@ from .images import face_size, image_raster, painted_sketch, resize, sketch_rast
 from .objects import add_result, remove_results, result_model, update_result
 from .preferences import Settings
 
+if TYPE_CHECKING:
+    from ..recad_core.pipeline import Generated
+
 Progress = Callable[[float], None]
-#: Candidates drawn per wanted model before giving up (some samples are not buildable).
-TRIES_PER_MODEL = 4
-#: Most candidates sampled per pipeline call (progress is reported between calls).
+#: Most models sampled per pipeline call (progress is reported between calls).
 CHUNK = 8
 #: Space between results laid out side by side, as a fraction of a result's extent.
 SPACING = 1.25
@@ -56,40 +61,52 @@ class Outcome:
         return text
 
 
-def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK) -> Sampling:
+def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK,
+                allow_pieces: bool = defaults.ALLOW_PIECES) -> Sampling:
     """The preferences' sampling options (as the pipeline takes them)."""
     return Sampling(steps=settings.steps, mode=Mode(settings.mode), guidance=guidance, batch_size=batch_size,
-                    device=settings.device)
+                    device=settings.device, allow_pieces=allow_pieces)
 
 
 def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None,
-                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None):
-    """Up to `want` valid (model, manifold) pairs, in the seed's index order."""
+                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None,
+                allow_pieces: bool = defaults.ALLOW_PIECES):
+    """Up to `want` valid (model, manifold) pairs, model k the first accepted of its
+    candidates (seed, k, 0..max_candidates-1): unlike `recad generate`, which wants the
+    share of buildable outputs, an action draws again for any reason, so each slot is
+    filled when it can be."""
+    from ..recad_core.pipeline import Verdict  # lazy: torch, which model_loader sets up
+
     pipe = model_loader.pipeline(settings)
-    found, dropped = [], Counter()
-    chunk = min(CHUNK, 2 * want)
-    limit = TRIES_PER_MODEL * want + chunk
-    sampling = sampling_of(settings, guidance=guidance, batch_size=chunk)
-    start = 0
-    while len(found) < want and start < limit:
-        batch = pipe.generate(chunk, seed=seed, sampling=sampling, conditioning=conditioning, start=start)
-        start += chunk
-        for generated in batch:
-            if len(found) == want:
-                break
-            if generated.model is None:
-                dropped[generated.reason] += 1
-                continue
-            checked = check_part(generated.model)
-            if checked.valid:
-                found.append((generated.model, checked.solid.manifold))
-            else:
-                dropped[checked.reason] += 1
+    sampling = sampling_of(settings, guidance=guidance, batch_size=CHUNK, allow_pieces=allow_pieces)
+    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=allow_pieces)
+
+    def judge(_: int, generated: Generated) -> Verdict:
+        if generated.model is None:
+            return Verdict(reason=generated.reason, redraw=True)
+        problem = rule.sketch_problem(generated.model)
+        if problem:
+            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
+        checked = check_part(generated.model)
+        problem = (checked.reason, checked.detail) if not checked.valid else rule.solid_problem(checked.solid.manifold)
+        if problem:
+            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
+        return Verdict(kept=(generated.model, checked.solid.manifold))
+
+    found, dropped, drawn = [], Counter(), 0
+    for first in range(0, want, CHUNK):
+        for outcome in pipe.draw(list(range(first, min(first + CHUNK, want))), seed=seed, sampling=sampling,
+                                 conditioning=conditioning, judge=judge):
+            drawn += outcome.candidates
+            dropped += outcome.dropped
+            if outcome.verdict.kept is not None:
+                found.append(outcome.verdict.kept)
         if progress:
-            progress(min(1.0, len(found) / want))
+            progress(min(1.0, (first + CHUNK) / want))
     if not found:
         reasons = ", ".join(f"{n} {r}" for r, n in dropped.most_common()) or "none sampled"
-        raise ValidationError(f"no buildable model in {start} samples ({reasons}); try another seed")
+        why = f"; {rule.why}" if rule.why else ""
+        raise ValidationError(f"no valid model in {drawn} candidates ({reasons}{why}); try another seed")
     return found, dropped
 
 
@@ -117,13 +134,14 @@ def _placed(model: CADModel, scale: float, offset) -> CADModel:
 
 def generate_random(context, settings: Settings, count: int, seed: int, guidance: str = "", extrusions: int = 0,
                     size: float = 2.0, location=(0.0, 0.0, 0.0), replace: bool = True,
-                    progress: Progress | None = None) -> Outcome:
-    """`count` models from noise in a grid at `location`, each `size` across."""
+                    progress: Progress | None = None, allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+    """`count` models from noise in a grid at `location`, each `size` across (one piece
+    each unless `allow_pieces`)."""
     if count < 1 or size <= 0:
         raise ValidationError("count must be at least 1 and size positive")
     kinds = parse_guidance(guidance) if guidance.strip() else None
     conditioning = Conditioning(extrusions=extrusions) if extrusions and kinds is None else Conditioning()
-    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds)
+    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds, allow_pieces)
     replaced = remove_results(context.scene, "random") if replace else 0
     columns = math.ceil(math.sqrt(len(found)))
     step = size * SPACING
@@ -137,14 +155,17 @@ def generate_random(context, settings: Settings, count: int, seed: int, guidance
 
 
 def generate_from_boxes(context, settings: Settings, box_objects: list, count: int = 1, seed: int = 0,
-                        replace: bool = True, progress: Progress | None = None) -> Outcome:
-    """Sketches for the box empties; the first result fills the boxes, further variants stand
-    beside them along +x."""
+                        replace: bool = True, progress: Progress | None = None,
+                        allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+    """Sketches for the box empties, each reaching all four sides of its box (and one piece
+    when the union boxes hold together, unless `allow_pieces`); the first result fills the
+    boxes, further variants stand beside them along +x."""
     (context.view_layer or context.scene.view_layers[0]).update()  # world matrices of boxes moved by scripts
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")
-    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm))
+    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm),
+                                 allow_pieces=allow_pieces)
     replaced = remove_results(context.scene, "boxes") if replace else 0
     out = Outcome(dropped=dropped, replaced=replaced)
     for k, (model, manifold) in enumerate(found):
@@ -154,10 +175,12 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
     return out
 
 
-def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None) -> Outcome:
-    """Keep the result's extrusions and add more (RePaint-style completion), in place."""
+def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None,
+                 allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+    """Keep the result's extrusions and add more (RePaint-style completion), in place; the
+    completed part is one piece unless `allow_pieces`."""
     model = result_model(result)
-    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model))
+    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model), allow_pieces=allow_pieces)
     completed, manifold = found[0]
     update_result(result, completed, manifold)
     return Outcome(results=[result])

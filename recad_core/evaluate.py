@@ -9,7 +9,10 @@ over references of the nearest generated cloud's distance; JSD between the two s
 counts on a 28^3 grid (`metrics.occupancy`); MMD and JSD are reported x100. Each of the runs
 draws a fresh subset of at most `n_ref` references (and `n_gen` generated models) and fresh
 surface samples (model i of every set draws from (run, i), so a set against itself gives
-COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation.
+COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation. OnePiece is the
+share of a set's valid parts that are one connected solid (`pieces.piece_count` of the built
+solid, of the read-back mesh for mesh files), over all of them and over the parts of more
+than one extrusion; it is a property of the set, not of a run.
 
 **The COV / MMD search.** All 25 million Chamfer pairs of the full protocol would take days
 on two cores (one exact pair is about 2 ms with a KD-tree), but COV needs only each generated
@@ -55,6 +58,7 @@ from .errors import RecadFileError
 from .mesh_export import FORMATS
 from .metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and_novel
 from .model import CADModel, Extrusion
+from .pieces import mesh_piece_count, piece_count
 from .recad_json import read_json
 from .validity import check_part, read_back
 
@@ -71,28 +75,41 @@ SAFETY = 1.0 - 1e-5
 @dataclass
 class EvalSet:
     """What is evaluated: the valid meshes, the models behind them when the set is models
-    (for Unique / Novel), and the raw count Valid is a share of."""
+    (for Unique / Novel), the raw count Valid is a share of, and each valid part's pieces
+    and (for models) extrusions."""
 
     name: str
     meshes: list[trimesh.Trimesh]
     models: list[CADModel] | None
     total: int
+    pieces: list[int] = field(default_factory=list)
+    extrusions: list[int] | None = None
 
     @property
     def valid(self) -> int:
         return len(self.meshes)
 
-
-def checked_mesh(model: CADModel) -> trimesh.Trimesh | None:
-    """The model's mesh as `validity.check_part` checks it (built, exported to STL, read back
-    as a closed, consistently wound 2-manifold and welded), the way HNC-CAD samples its
-    exported files; None when the model is not valid."""
-    return check_part(model).mesh
+    def one_piece(self, multi: bool = False) -> float | None:
+        """Percent of the valid parts (of more than one extrusion, with `multi`) that are one
+        piece; None when there are none (or, for `multi`, the set has no models)."""
+        if multi and self.extrusions is None:
+            return None
+        counts = [p for k, p in enumerate(self.pieces) if not multi or self.extrusions[k] > 1]
+        return 100 * sum(p == 1 for p in counts) / len(counts) if counts else None
 
 
 def models_set(name: str, models: Sequence[CADModel], total: int | None = None) -> EvalSet:
-    meshes = [m for m in map(checked_mesh, models) if m is not None]
-    return EvalSet(name, meshes, list(models), len(models) if total is None else total)
+    """Each model checked by `validity.check_part` (built, exported to STL, read back as a
+    closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
+    the way HNC-CAD samples its exported files."""
+    meshes, pieces, extrusions = [], [], []
+    for model in models:
+        checked = check_part(model)
+        if checked.valid:
+            meshes.append(checked.mesh)
+            pieces.append(piece_count(checked.solid.manifold))
+            extrusions.append(len(model))
+    return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions)
 
 
 def _run_total(summary: Path) -> int:
@@ -121,7 +138,7 @@ def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
         mesh, _ = read_back(path.read_bytes(), path.suffix.lower().lstrip("."))
         if mesh is not None:
             meshes.append(mesh)
-    return EvalSet(name, meshes, None, len(files))
+    return EvalSet(name, meshes, None, len(files), [mesh_piece_count(m) for m in meshes])
 
 
 def sample_clouds(meshes: Sequence[trimesh.Trimesh], points: int, seed: int, center: bool) -> np.ndarray:
@@ -361,6 +378,7 @@ def _subset(rng: np.random.Generator, n: int, limit: int | None) -> np.ndarray:
 
 def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
     row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
+           "OnePiece": method.one_piece(), "OnePiece_multi": method.one_piece(multi=True),
            "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
     for metric in ("COV", "MMD", "JSD"):
         values = [r[metric] for r in per_run]
@@ -407,6 +425,7 @@ def evaluate(methods: Sequence[EvalSet], references: Sequence[EvalSet], protocol
                     f"MMD {r['MMD']:.3f} JSD {r['JSD']:.3f}; {r['exact_pairs']:,} exact pairs of "
                     f"{r['all_pairs']:,}, {r['seconds']['total']:.0f} s")
     tables = [{"reference": {"name": ref.name, "models": ref.total, "valid": ref.valid,
+                             "OnePiece": ref.one_piece(), "OnePiece_multi": ref.one_piece(multi=True),
                              "seconds_clouds": ref_seconds[ref.name]},
                "rows": [_row(m, runs[m.name, ref.name], train_keys) for m in methods]} for ref in references]
     return {"protocol": protocol.describe(), "tables": tables}
@@ -423,15 +442,18 @@ def format_table(result: dict) -> str:
     p, lines = result["protocol"], []
     for table in result["tables"]:
         ref = table["reference"]
-        lines += [f"reference: {ref['name']} ({ref['valid']} valid); {p['runs']} run(s), {p['points']} points, "
-                  f"normalization: {p['normalization']}; search: {p['cov_mmd_search']}",
-                  "| method | COV % | MMD x100 | JSD x100 | Valid % | Novel % | Unique % | exact pairs | seconds |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [f"reference: {ref['name']} ({ref['valid']} valid, one piece {_cell(ref['OnePiece'], None, 1)} %, "
+                  f"multi-extrusion {_cell(ref['OnePiece_multi'], None, 1)} %); {p['runs']} run(s), "
+                  f"{p['points']} points, normalization: {p['normalization']}; search: {p['cov_mmd_search']}",
+                  "| method | COV % | MMD x100 | JSD x100 | Valid % | Novel % | Unique % | OnePiece % "
+                  "| OnePiece multi-ext. % | exact pairs | seconds |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for r in table["rows"]:
             exact = sum(x["exact_pairs"] for x in r["runs"]) / sum(x["all_pairs"] for x in r["runs"])
             lines.append(f"| {r['method']} | {_cell(r['COV'], r['COV_sd'])} | {_cell(r['MMD'], r['MMD_sd'], 3)} | "
                          f"{_cell(r['JSD'], r['JSD_sd'], 3)} | {_cell(r['Valid'])} | "
                          f"{_cell(r.get('Novel'), None, 1)} | {_cell(r.get('Unique'), None, 1)} | "
+                         f"{_cell(r['OnePiece'], None, 1)} | {_cell(r['OnePiece_multi'], None, 1)} | "
                          f"{100 * exact:.3f}% | {r['seconds']:.0f} |")
         lines.append("")
     return "\n".join(lines)

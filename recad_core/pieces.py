@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from manifold3d import Manifold
+import trimesh
+from manifold3d import Manifold, Mesh
 
 from .boxes import ExtrusionBox, Op
 from .model import CADModel, Extrusion
@@ -33,6 +34,12 @@ NOT_FILLED = "does not fill its box"
 def piece_count(manifold: Manifold) -> int:
     """Connected solids the manifold falls into."""
     return len(manifold.decompose())
+
+
+def mesh_piece_count(mesh: trimesh.Trimesh) -> int:
+    """Connected solids of a closed, welded mesh (one `validity.read_back` accepted)."""
+    return piece_count(Manifold(Mesh(vert_properties=np.asarray(mesh.vertices, np.float32),
+                                     tri_verts=np.asarray(mesh.faces, np.uint32))))
 
 
 def one_piece(model: CADModel) -> bool | None:

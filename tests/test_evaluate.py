@@ -19,6 +19,8 @@ from recad_core.metrics import chamfer_matrix
 from recad_core.recad_json import save
 from recad_core.synth.generate import synth_model
 
+from helpers import box, full_sketch, model_of
+
 POINTS = 300
 
 
@@ -141,6 +143,27 @@ def test_a_mesh_folder_keeps_the_closed_meshes(tmp_path):
     assert (s.valid, s.total, s.models) == (2, 3, None)
 
 
+def test_one_piece_is_the_share_of_valid_parts_that_are_one_solid_overall_and_for_multi_extrusion_parts():
+    single = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()))
+    joined = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()), (box((-0.5, -0.5, 0), (0.5, 0.5, 1)), full_sketch()))
+    apart = model_of((box((-1, -1, -1), (-0.5, 1, 1)), full_sketch()), (box((0.5, -1, -1), (1, 1, 1)), full_sketch()))
+    s = models_set("set", [single, joined, apart, apart])
+    assert s.pieces == [1, 1, 2, 2]
+    assert s.one_piece() == pytest.approx(50.0)
+    assert s.one_piece(multi=True) == pytest.approx(100 / 3)
+    assert models_set("singles", [single]).one_piece(multi=True) is None  # no multi-extrusion part to count
+
+
+def test_a_mesh_folder_counts_the_pieces_of_its_meshes(tmp_path):
+    trimesh.creation.box((1, 1, 1)).export(tmp_path / "a.stl")
+    two = trimesh.util.concatenate([trimesh.creation.box((1, 1, 1)),
+                                    trimesh.creation.box((1, 1, 1)).apply_translation((3, 0, 0))])
+    two.export(tmp_path / "b.stl")
+    s = load_set(tmp_path)
+    assert s.pieces == [1, 2] and s.one_piece() == pytest.approx(50.0)
+    assert s.one_piece(multi=True) is None  # meshes do not say how many extrusions they had
+
+
 def test_resampling_the_training_set_is_never_novel_and_random_boxes_use_its_sketches(parts):
     train = parts[:10]
     keys = {model_key(m) for m in train}
@@ -172,7 +195,13 @@ def test_recad_evaluate_writes_the_table_and_its_protocol(tmp_path, parts, capsy
     assert rows[1]["Novel"] == 0.0
     assert result["protocol"]["points"] == 200 and result["protocol"]["runs"] == 2
     assert [t["reference"]["name"] for t in result["tables"]] == ["ref", "again"]
-    assert capsys.readouterr().out.count("| mine |") == 2
+    text = capsys.readouterr().out
+    assert text.count("| mine |") == 2 and "| OnePiece % | OnePiece multi-ext. % |" in text
+    expected = models_set("mine", parts[:6])
+    assert rows[0]["OnePiece"] == pytest.approx(expected.one_piece())
+    assert rows[0]["OnePiece_multi"] == pytest.approx(expected.one_piece(multi=True))
+    reference = result["tables"][0]["reference"]
+    assert reference["OnePiece"] == pytest.approx(models_set("ref", parts[6:14]).one_piece())
 
 
 def test_recad_evaluate_refuses_missing_inputs(tmp_path, capsys):

@@ -26,6 +26,9 @@ REACH_TOLERANCE = 1e-6
 #: Two boxes touch when their gap along an axis is at most this (normalized units; the solid
 #: builder snaps every vertex to this grid, so closer faces become one).
 TOUCH_TOLERANCE = GRID
+#: Most times a raster sketch is cropped to its material: the cropped raster, resampled, can
+#: lose a speck or a simplified corner at a side, so the crop is repeated until it fills.
+FIT_ROUNDS = 4
 #: The reasons a candidate is dropped by the rule (summary keys).
 PIECES = "pieces"
 NOT_FILLED = "does not fill its box"
@@ -73,8 +76,7 @@ def material_bounds(sketch: Sketch) -> tuple[float, float, float, float]:
 
 def fills_face(sketch: Sketch) -> bool:
     """Whether the sketch's material reaches all four sides of its box face."""
-    u0, v0, u1, v1 = material_bounds(sketch)
-    return max(u0, v0) <= REACH_TOLERANCE and min(u1, v1) >= 1.0 - REACH_TOLERANCE
+    return _reaches_all_sides(material_bounds(sketch))
 
 
 def _cropped_sketch(sketch: Sketch, bounds: tuple[float, float, float, float]) -> Sketch:
@@ -98,25 +100,33 @@ def _cropped_sketch(sketch: Sketch, bounds: tuple[float, float, float, float]) -
     return Sketch.from_raster(cv2.resize(crop, (n, n), interpolation=cv2.INTER_NEAREST).astype(bool))
 
 
+def _reaches_all_sides(bounds: tuple[float, float, float, float]) -> bool:
+    u0, v0, u1, v1 = bounds
+    return max(u0, v0) <= REACH_TOLERANCE and min(u1, v1) >= 1.0 - REACH_TOLERANCE
+
+
 def fit_to_sketch(box: ExtrusionBox, sketch: Sketch, min_size: float) -> Extrusion | None:
     """The extrusion with its box shrunk on the face to the sketch's material (the height
     is kept) and the sketch re-expressed in it, so the box is the extrusion's true extent;
-    None when the sketch is empty or the fitted face is thinner than `min_size`."""
-    section = unit_cross_section(sketch)
-    if section.is_empty():
-        return None
-    bounds = section.bounds()
-    u0, v0, u1, v1 = bounds
-    if max(u0, v0) <= REACH_TOLERANCE and min(u1, v1) >= 1.0 - REACH_TOLERANCE:
-        return Extrusion(box, sketch)
-    fu0, fu1, fv0, fv1 = box.face_bounds
-    lo, hi = np.array(box.min, float), np.array(box.max, float)
-    u, v, _ = box.direction.frame
-    lo[u], hi[u] = fu0 + (fu1 - fu0) * u0, fu0 + (fu1 - fu0) * u1
-    lo[v], hi[v] = fv0 + (fv1 - fv0) * v0, fv0 + (fv1 - fv0) * v1
-    if (hi - lo).min() < min_size:
-        return None
-    return Extrusion(ExtrusionBox(tuple(lo), tuple(hi), box.direction, box.op), _cropped_sketch(sketch, bounds))
+    None when the sketch is empty, the fitted face is thinner than `min_size`, or a raster
+    crop still leaves a side after FIT_ROUNDS."""
+    for _ in range(FIT_ROUNDS + 1):
+        section = unit_cross_section(sketch)
+        if section.is_empty():
+            return None
+        bounds = section.bounds()
+        if _reaches_all_sides(bounds):
+            return Extrusion(box, sketch)
+        u0, v0, u1, v1 = bounds
+        fu0, fu1, fv0, fv1 = box.face_bounds
+        lo, hi = np.array(box.min, float), np.array(box.max, float)
+        u, v, _ = box.direction.frame
+        lo[u], hi[u] = fu0 + (fu1 - fu0) * u0, fu0 + (fu1 - fu0) * u1
+        lo[v], hi[v] = fv0 + (fv1 - fv0) * v0, fv0 + (fv1 - fv0) * v1
+        if (hi - lo).min() < min_size:
+            return None
+        box, sketch = ExtrusionBox(tuple(lo), tuple(hi), box.direction, box.op), _cropped_sketch(sketch, bounds)
+    return None
 
 
 @dataclass(frozen=True)

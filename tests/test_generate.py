@@ -24,7 +24,9 @@ from recad_core.models.sketch_vae import build_sketch_vae, encode_mean
 from recad_core.pipeline import RecadPipeline
 from recad_core.recad_json import dumps, load, save
 from recad_core.retrieval import SketchRetrieval
-from recad_core.options import Sampling
+from recad_core.options import Conditioning, Sampling
+from recad_core.pieces import fills_face, one_piece
+from recad_core.pipeline import Verdict
 from recad_core.synth.generate import synth_model
 from recad_core.validity import check_part, read_back
 
@@ -108,10 +110,12 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
         assert model.id == str(i) and model.provenance["index"] == i
         assert check_part(model).valid
         assert read_back((out / f"{i}.stl").read_bytes(), "stl")[1] is None
-    # the batch runner makes exactly the models RecadPipeline.generate makes for the whole count
+    # a model kept at its first candidate is the one RecadPipeline.generate makes for the whole count
     pipeline = RecadPipeline.from_pretrained(weights)
     direct = pipeline.generate(12, seed=1, sampling=Sampling(steps=2, batch_size=4))
-    for i in valid:
+    first = [i for i in valid if load(out / f"{i}.recad.json").provenance["candidate"] == 0]
+    assert first
+    for i in first:
         assert (out / f"{i}.recad.json").read_text() == dumps(replace(direct[i].model, id=str(i)))
 
 
@@ -380,3 +384,135 @@ def test_a_number_of_extrusions_only(capsys, weights: Path, tmp_path: Path) -> N
                      "--extrusions", 5)
     assert_usage_error(rc, err)
     assert "never saw a part with exactly 5" in err or "1 to" in err
+
+
+# --- one piece -------------------------------------------------------------------------
+
+def progress_of(out: Path) -> dict:
+    return json.loads((out / ".progress.json").read_text())
+
+
+def test_the_rule_keeps_one_piece_parts_drawn_again_from_each_models_own_stream(capsys, weights: Path,
+                                                                                  tmp_path: Path) -> None:
+    ruled = generate(capsys, weights, tmp_path / "rule", count=16)
+    allowed = generate(capsys, weights, tmp_path / "allow", "--allow-pieces", count=16)
+    assert ruled["one_piece_rule"] == {"one_piece": True, "fill_boxes": 0, "pieces_allowed_because": None}
+    assert allowed["one_piece_rule"]["one_piece"] is False
+    candidates = progress_of(tmp_path / "rule")["candidates"]
+    assert sorted(map(int, candidates)) == list(range(16))
+    for i in valid_indices(ruled):
+        model = load(tmp_path / "rule" / f"{i}.recad.json")
+        assert one_piece(model) and model.provenance["candidate"] == candidates[str(i)]["drawn"] - 1
+    c = ruled["candidates"]
+    assert c["drawn"] == sum(v["drawn"] for v in candidates.values()) and c["models"] == 16 and c["unrecorded"] == 0
+    assert c["dropped"].get("pieces", 0) == sum(v["dropped"].get("pieces", 0) for v in candidates.values())
+    assert c["per_kept_model"] == pytest.approx(c["drawn"] / ruled["valid"])
+    assert sum(c["kept_at"].values()) == ruled["valid"]
+    # pieces allowed, every model is its first candidate; the rule keeps the same one when it is one piece
+    assert allowed["candidates"]["drawn"] == 16 and allowed["candidates"]["dropped"] == {}
+    for i in valid_indices(allowed):
+        text = (tmp_path / "allow" / f"{i}.recad.json").read_text()
+        if one_piece(load(tmp_path / "allow" / f"{i}.recad.json")) and i in valid_indices(ruled):
+            assert (tmp_path / "rule" / f"{i}.recad.json").read_text() == text
+    # a model that runs out of candidates is invalid with its last reason
+    for i, value in candidates.items():
+        if value["dropped"].get("pieces", 0) == value["drawn"]:
+            assert value["drawn"] == Sampling().max_candidates
+            assert {"index": int(i), "reason": "pieces"} .items() <= next(
+                f for f in ruled["failures"] if f["index"] == int(i)).items()
+
+
+def test_one_candidate_per_model_when_the_bound_is_one(capsys, weights: Path, tmp_path: Path) -> None:
+    summary = generate(capsys, weights, tmp_path / "out", "--max-candidates", 1, count=8)
+    assert summary["candidates"]["drawn"] == 8 and set(summary["candidates"]["kept_at"]) <= {"1"}
+    assert summary["options"]["max_candidates"] == 1 and summary["options"]["allow_pieces"] is False
+    assert set(summary["invalid"]) <= {"pieces", "empty sketch", "no union box", "non-manifold edges", "empty solid",
+                                       "inconsistent winding"} | set(summary["invalid"])
+
+
+def test_resume_with_the_rule_is_byte_identical_and_compares_allow_pieces(capsys, weights: Path,
+                                                                         tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    first = generate(capsys, weights, out, count=8)
+    before = files_of(out)
+    for name in list(before)[:3]:
+        (out / name).unlink()
+    again = generate(capsys, weights, out, "--resume", count=8)
+    assert files_of(out) == before and again["candidates"] == first["candidates"]
+    rc, _, err = run(capsys, "generate", "--count", 8, "--seed", 1, "--out", out, "--weights", weights, *FAST,
+                     "--allow-pieces", "--resume")
+    assert_usage_error(rc, err)
+    assert "allow_pieces False -> True" in err
+
+
+def test_sampled_boxes_are_fitted_to_their_sketches(capsys, weights: Path, tmp_path: Path) -> None:
+    for mode in ("retrieval", "contour"):
+        out = tmp_path / mode
+        summary = generate(capsys, weights, out, "--mode", mode, "--allow-pieces", count=8)
+        assert valid_indices(summary)
+        for i in valid_indices(summary):
+            assert all(fills_face(e.sketch) for e in load(out / f"{i}.recad.json").extrusions), (mode, i)
+
+
+LAYOUT_TOGETHER = [{"min": [0, 0, 8], "max": [10, 10, 10], "direction": "z", "op": "union"},
+                   {"min": [0, 0, 0], "max": [2, 2, 8], "direction": "z", "op": "union"},
+                   {"min": [8, 8, 0], "max": [10, 10, 8], "direction": "z", "op": "union"}]
+#: the second leg stands 1 below the top
+LAYOUT_APART = [*LAYOUT_TOGETHER[:2], {"min": [8, 8, 0], "max": [10, 10, 7], "direction": "z", "op": "union"}]
+
+
+def test_a_connected_layout_gives_one_piece_parts_whose_sketches_fill_their_boxes(capsys, weights: Path,
+                                                                                  tmp_path: Path) -> None:
+    boxes = tmp_path / "boxes.json"
+    boxes.write_text(json.dumps(LAYOUT_TOGETHER))
+    summary = generate(capsys, weights, tmp_path / "out", "--boxes", boxes, count=8)
+    assert summary["one_piece_rule"] == {"one_piece": True, "fill_boxes": 3, "pieces_allowed_because": None}
+    assert set(summary["candidates"]["dropped"]) <= {"pieces", "does not fill its box"}
+    for i in valid_indices(summary):
+        model = load(tmp_path / "out" / f"{i}.recad.json")
+        assert one_piece(model) and all(fills_face(e.sketch) for e in model.extrusions)
+    for failure in summary["failures"]:
+        if failure["reason"] == "does not fill its box":
+            assert failure["detail"].startswith("extrusion ")
+
+
+def test_a_layout_of_separate_groups_may_give_pieces_and_says_why(capsys, weights: Path, tmp_path: Path) -> None:
+    boxes = tmp_path / "boxes.json"
+    boxes.write_text(json.dumps(LAYOUT_APART))
+    out = tmp_path / "out"
+    rc, stdout, err = run(capsys, "generate", "--count", 8, "--seed", 1, "--out", out, "--weights", weights, *FAST,
+                          "--boxes", boxes)
+    assert rc == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    why = "the union boxes form 2 separate groups (boxes 0, 1; boxes 2)"
+    assert summary["one_piece_rule"] == {"one_piece": False, "fill_boxes": 3, "pieces_allowed_because": why}
+    assert f"pieces allowed: {why}" in stdout
+    assert "pieces" not in summary["candidates"]["dropped"]
+    valid = valid_indices(summary)
+    assert valid
+    for i in valid:
+        model = load(out / f"{i}.recad.json")
+        assert one_piece(model) is False and all(fills_face(e.sketch) for e in model.extrusions)
+
+
+def test_draw_gives_each_candidate_its_own_noise_and_the_same_outcome_again(weights: Path) -> None:
+    pipeline = RecadPipeline.from_pretrained(weights)
+    sampling = Sampling(steps=2, batch_size=4, max_candidates=3)
+    seen: dict[tuple[int, int], str] = {}
+
+    def judge(i, generated):  # every candidate is sent back, so every round is the whole batch
+        k = sum(1 for key in seen if key[0] == i)
+        seen[i, k] = dumps(generated.model) if generated.model else generated.reason
+        return Verdict(reason="pieces", redraw=True)
+
+    drawn = pipeline.draw([0, 1, 2, 3], seed=1, sampling=sampling, conditioning=Conditioning(), judge=judge)
+    assert [(d.index, d.candidates, d.dropped["pieces"]) for d in drawn] == [(i, 3, 3) for i in range(4)]
+    assert all(d.verdict.reason == "pieces" and d.verdict.kept is None for d in drawn)
+    first = dict(seen)
+    assert len(set(first.values())) > 4  # candidates differ from each other
+    direct = pipeline.generate(4, seed=1, sampling=sampling)
+    for i in range(4):
+        assert first[i, 0] == (dumps(direct[i].model) if direct[i].model else direct[i].reason)
+    seen.clear()
+    pipeline.draw([0, 1, 2, 3], seed=1, sampling=sampling, conditioning=Conditioning(), judge=judge)
+    assert seen == first

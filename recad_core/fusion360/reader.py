@@ -142,7 +142,7 @@ class Rejected(Exception):
     """A construct outside the accepted ones: `construct` names it, `line` says where."""
 
     def __init__(self, construct: str, node: ast.AST | None, source_lines: list[str]) -> None:
-        self.construct = construct
+        self.construct = construct if len(construct) <= 80 else construct[:77] + "..."  # a count's key
         self.line = getattr(node, "lineno", 0)
         text = source_lines[self.line - 1].strip() if 0 < self.line <= len(source_lines) else ""
         self.text = text if len(text) <= 80 else text[:77] + "..."
@@ -152,14 +152,16 @@ class Rejected(Exception):
         return ImportSkip(f"unsupported construct: {self.construct}", f"line {self.line}: {self.text}")
 
 
-def _callee(node: ast.AST) -> str:
-    """A short dotted name for what a call calls (for messages only)."""
+def _callee(node: ast.AST, depth: int = 0) -> str:
+    """A short dotted name for what a call calls (for messages only; a long chain is cut)."""
+    if depth >= 4:
+        return "..."
     if isinstance(node, ast.Name):
-        return node.id
+        return node.id[:40]
     if isinstance(node, ast.Attribute):
-        return f"{_callee(node.value)}.{node.attr}"
+        return f"{_callee(node.value, depth + 1)}.{node.attr[:40]}"
     if isinstance(node, ast.Call):
-        return f"{_callee(node.func)}(...)"
+        return f"{_callee(node.func, depth + 1)}(...)"
     return type(node).__name__.lower()
 
 

@@ -139,6 +139,7 @@ def test_a_top_level_statement_outside_the_batch_format_skips_every_model_of_its
 
 @pytest.mark.parametrize("line, construct", [
     ("for i in range(3):\n    extrude(sk.sketch, amount=1)", "loop"),
+    ("import os", "import"),
     ("extrude(sk.sketch, amount=1, mode=Mode.SUBTRACT.value)", "attribute Mode.SUBTRACT.value"),
     ("extrude(sk.sketch, amount=x)", "name x where a number belongs"),
     ("extrude(sk.sketch, amount=1, both=1)", "constant where True or False belongs"),

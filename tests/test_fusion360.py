@@ -408,7 +408,6 @@ def test_the_report_counts_reasons_splits_and_the_volume_check_with_both_numbers
     assert saved == json.loads(json.dumps(report))
 
 
-@pytest.mark.slow
 def test_two_workers_give_the_same_files_and_report_as_one(tmp_path):
     src = write_source(tmp_path)
     one = import_fusion360(src, tmp_path / "one", workers=1)

@@ -3,13 +3,14 @@ operators and undo do not run headless, so a painted edit is written as pixels."
 
 from __future__ import annotations
 
+import importlib
 import json
 
 import numpy as np
 import pytest
 import trimesh
 from recad_core.sketch import Sketch
-from bpy_session import (TABLE, add_box, add_table, blender, bpy, installed, extension_zip,  # noqa: F401
+from bpy_session import (PKG, TABLE, add_box, add_table, blender, bpy, installed, extension_zip,  # noqa: F401
                          mesh_manifold, results, world_bounds)
 
 
@@ -216,3 +217,35 @@ def test_export_writes_a_watertight_mesh_where_the_result_is(blender, tmp_path, 
     assert mesh.is_watertight and mesh.is_winding_consistent
     lo, hi = world_bounds(result)
     np.testing.assert_allclose(mesh.bounds, [lo, hi], atol=1e-3)
+
+
+# --- one piece -------------------------------------------------------------------------
+
+def _installed(module: str):
+    return importlib.import_module(f"{PKG}.{module}")
+
+
+def _models(outcome) -> list:
+    objects = _installed("recad_blender.objects")
+    return [objects.result_model(r) for r in outcome.results]
+
+
+def test_table_variants_are_one_piece_and_fill_every_box(blender):
+    generation, prefs = _installed("recad_blender.generation"), _installed("recad_blender.preferences")
+    pieces = _installed("recad_core.pieces")
+    outcome = generation.generate_from_boxes(bpy.context, prefs.settings(bpy.context), add_table(), count=3, seed=0)
+    assert len(outcome.results) == 3
+    assert set(outcome.dropped) <= {pieces.PIECES, pieces.NOT_FILLED}
+    for model in _models(outcome):
+        assert pieces.one_piece(model) and all(pieces.fills_face(e.sketch) for e in model.extrusions)
+
+
+def test_generated_parts_are_one_piece_unless_pieces_are_allowed(blender):
+    generation, prefs = _installed("recad_blender.generation"), _installed("recad_blender.preferences")
+    pieces = _installed("recad_core.pieces")
+    settings = prefs.settings(bpy.context)
+    ruled = generation.generate_random(bpy.context, settings, 6, seed=3)
+    assert ruled.results and all(pieces.one_piece(m) for m in _models(ruled))
+    allowed = generation.generate_random(bpy.context, settings, 6, seed=3, allow_pieces=True)
+    assert pieces.PIECES not in allowed.dropped
+    assert all(pieces.fills_face(e.sketch) for m in _models(allowed) for e in m.extrusions)  # fitted boxes

@@ -175,15 +175,15 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
 
 def test_sampling_options_round_trip_and_refuse_bad_values():
     sampling = Sampling(steps=7, sampler="ddpm", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
-                        batch_size=3)
+                        batch_size=3, allow_pieces=True, max_candidates=2)
     assert sampling.sampler is Sampler.DDPM and sampling.mode is Mode.CONTOUR
     data = sampling.to_dict()
     assert data == {"steps": 7, "sampler": "ddpm", "mode": "contour", "guidance": "z:union,x:subtract",
-                    "batch_size": 3, "device": "cpu"}
+                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2}
     assert Sampling.from_dict(json.loads(json.dumps(data))) == sampling
     assert Sampling.from_dict({}) == Sampling()
     for bad in ({"steps": 0}, {"steps": "5"}, {"sampler": "euler"}, {"mode": "vector"}, {"batch_size": -1},
-                {"guidance": "x:subtract"}, {"guidance": 3}):
+                {"guidance": "x:subtract"}, {"guidance": 3}, {"allow_pieces": "yes"}, {"max_candidates": 0}):
         with pytest.raises(ValidationError):
             Sampling.from_dict(bad)
 

@@ -191,8 +191,9 @@ class Loop:
             return
         ends = [c.end for c in curves]
         starts = [c.start for c in curves[1:]] + [curves[0].start]
+        tolerance = JOIN_TOLERANCE * max(1.0, self._span())  # once: loops of real parts have thousands of curves
         for i, (e, s) in enumerate(zip(ends, starts)):
-            if math.dist(e, s) > JOIN_TOLERANCE * max(1.0, self._span()):
+            if math.dist(e, s) > tolerance:
                 raise ValidationError(f"loop is not closed: curve {i} ends at {e}, the next starts at {s}")
 
     def _span(self) -> float:

@@ -34,11 +34,8 @@ from .errors import FieldError, ImportSkip, RecadFileError, ValidationError
 from .fields import Field
 from .model import CADModel
 from .normalize import SourceExtrusion, normalized_model
+from .source_loops import AXIS_ALIGNED_DOT, chain_loop
 
-#: |normal . axis| above this counts as axis-aligned.
-AXIS_ALIGNED_DOT = 0.999
-#: Curve endpoints closer than this fraction of the loop's size are the same point.
-CHAIN_TOLERANCE = 1e-5
 
 _OPS = {"NewBodyFeatureOperation": Op.UNION, "JoinFeatureOperation": Op.UNION, "CutFeatureOperation": Op.SUBTRACT}
 _EXTENTS = ("OneSideFeatureExtentType", "SymmetricFeatureExtentType", "TwoSidesFeatureExtentType")
@@ -98,47 +95,12 @@ def _curve(c: Field, plane: _Plane) -> Curve | None:
     raise ImportSkip("unsupported curve type", kind)
 
 
-def _with_start(curve: Curve, start: tuple[float, float]) -> Curve:
-    if isinstance(curve, Line):
-        return Line(start, curve.end)
-    return Arc(start, curve.mid, curve.end)
-
-
-def _chain(curves: list[Curve]) -> Loop:
-    """Order and orient the curves of one loop end to start, snapping the joints."""
-    if len(curves) == 1 and isinstance(curves[0], Circle):
-        return Loop((curves[0],))
-    if any(isinstance(c, Circle) for c in curves):
-        raise ImportSkip("malformed sketch loop", "a circle shares a loop with other curves")
-    pts = np.concatenate([c.points() for c in curves], axis=0)
-    tol = CHAIN_TOLERANCE * max(float(np.ptp(pts, axis=0).max()), 1e-12)
-    rest = list(curves[1:])
-    chain = [curves[0]]
-    while rest:
-        end = chain[-1].end
-        for i, c in enumerate(rest):
-            if math.dist(c.start, end) <= tol:
-                chain.append(_with_start(c, end))
-                break
-            if math.dist(c.end, end) <= tol:
-                chain.append(_with_start(c.reversed(), end))
-                break
-        else:
-            raise ImportSkip("open sketch loop", f"no curve continues from {end}")
-        rest.pop(i)
-    if math.dist(chain[-1].end, chain[0].start) > tol:
-        raise ImportSkip("open sketch loop", "the last curve does not return to the first")
-    last = chain[-1]
-    chain[-1] = Line(last.start, chain[0].start) if isinstance(last, Line) else Arc(last.start, last.mid, chain[0].start)
-    return Loop(tuple(chain))
-
-
 def _profile(entity: Field, plane: _Plane) -> Profile:
     loops = []
     for loop in entity.get("loops", []):
         curves = [c for c in (_curve(raw, plane) for raw in loop["profile_curves"]) if c is not None]
         if curves:
-            loops.append((loop.get("is_outer", False).flag(), _chain(curves)))
+            loops.append((loop.get("is_outer", False).flag(), chain_loop(curves)))
     if not loops:
         raise ImportSkip("empty sketch profile")
 

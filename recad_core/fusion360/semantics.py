@@ -33,10 +33,10 @@ from manifold3d import CrossSection, FillRule
 from ..boxes import Direction, Op
 from ..contours import polygon_profiles
 from ..curves import CHORD_TOLERANCE, Arc, Circle, Curve, Line, Loop, Profile
-from ..deepcad import AXIS_ALIGNED_DOT, CHAIN_TOLERANCE, _chain as chain_loop
 from ..errors import ImportSkip, ValidationError
 from ..model import CADModel
 from ..normalize import SourceExtrusion, normalized_model
+from ..source_loops import AXIS_ALIGNED_DOT, CHAIN_TOLERANCE, chain_loop
 from .reader import (CenterArcSpec, CircleSpec, EllipseSpec, FaceSpec, LineSpec, ModelSpec, NurbsSpec,
                      SketchSpec)
 from .sampling import ellipse_polyline, nurbs_polyline

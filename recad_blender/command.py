@@ -69,7 +69,7 @@ def add_boxes_from_json(context, path: Path) -> list:
 
 
 def generate(args: argparse.Namespace) -> dict:
-    from ..recad_core.recad_json import write_atomic
+    from ..recad_core.fileio import write_atomic
     from . import render_preview
     from .box_empties import scene_boxes
     from .generation import export_result, generate_from_boxes, generate_random

@@ -25,7 +25,7 @@ from ..recad_core.model import CADModel, Extrusion, Normalization
 from ..recad_core.normalize import normalized_boxes
 from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
 from ..recad_core.pieces import PieceRule
-from ..recad_core.recad_json import write_atomic
+from ..recad_core.fileio import write_atomic
 from ..recad_core.validity import check_part
 from . import model_loader
 from .box_empties import world_bounds

@@ -32,6 +32,7 @@ from .boxes import Direction, Op
 from .curves import Arc, Circle, Curve, Line, Loop, Profile, profiles_bounds
 from .errors import FieldError, ImportSkip, RecadFileError, ValidationError
 from .fields import Field
+from .fileio import write_atomic
 from .model import CADModel
 from .normalize import SourceExtrusion, normalized_model
 from .source_loops import AXIS_ALIGNED_DOT, chain_loop
@@ -275,7 +276,7 @@ def import_deepcad(src: Path, out: Path, split: Path | None = None, *, check_bbo
                                 "tolerance": "1e-3 of the stored box's largest side",
                                 "not_equal": bbox_failures}
     out.mkdir(parents=True, exist_ok=True)
-    recad_json.write_atomic(out / "import_report.json", json.dumps(report, indent=1))
+    write_atomic(out / "import_report.json", json.dumps(report, indent=1))
     return report
 
 

@@ -12,7 +12,7 @@ import trimesh
 from manifold3d import Manifold
 
 from .model import Normalization
-from .recad_json import write_atomic
+from .fileio import write_atomic
 
 FORMATS = ("stl", "obj", "ply", "glb", "3mf")
 #: What trimesh's readers raise on bytes that are not a mesh of the format they were told

@@ -18,19 +18,17 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 from .boxes import ExtrusionBox
 from .errors import RecadFileError, ValidationError
+from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
 from .sketch import Sketch
 
 FORMAT = "recad"
 VERSION = 1
 SUFFIX = ".recad.json"
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
 
 
 def model_to_dict(model: CADModel) -> dict:
@@ -72,22 +70,6 @@ def model_from_dict(data: dict) -> CADModel:
 
 def dumps(model: CADModel) -> str:
     return json.dumps(model_to_dict(model), separators=(",", ":"))
-
-
-def write_atomic(path: Path, payload: bytes | str) -> None:
-    """Write to a temporary file next to `path`, then rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = payload.encode("utf-8") if isinstance(payload, str) else payload
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; a written file gets the usual mode
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save(model: CADModel, path: str | os.PathLike) -> Path:

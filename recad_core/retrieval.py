@@ -19,7 +19,7 @@ from safetensors.torch import load_file
 from safetensors.torch import save as safetensors_bytes
 
 from .errors import RecadFileError, ValidationError
-from .recad_json import write_atomic
+from .fileio import write_atomic
 from .sketch import Sketch
 
 LATENTS_FILE, SKETCHES_FILE = "latents.safetensors", "sketches.json.gz"

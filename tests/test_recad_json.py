@@ -230,7 +230,7 @@ def test_model_id_helper():
 
 def test_saved_files_get_the_usual_permissions_not_mkstemps_private_ones(tmp_path):
     import os
-    from recad_core.recad_json import write_atomic
+    from recad_core.fileio import write_atomic
     umask = os.umask(0)
     os.umask(umask)
     write_atomic(tmp_path / "f.txt", b"x")

@@ -34,8 +34,8 @@ from .errors import FieldError, ImportSkip, RecadFileError, ValidationError
 from .fields import Field
 from .fileio import write_atomic
 from .model import CADModel
-from .normalize import SourceExtrusion, normalized_model
-from .source_loops import AXIS_ALIGNED_DOT, chain_loop
+from .normalize import SourceExtrusion
+from .source_models import AXIS_ALIGNED_DOT, chain_loop, imported_model
 
 
 _OPS = {"NewBodyFeatureOperation": Op.UNION, "JoinFeatureOperation": Op.UNION, "CutFeatureOperation": Op.SUBTRACT}
@@ -179,17 +179,10 @@ def import_model(data, model_id: str = "", source_name: str = "") -> CADModel:
         raise ImportSkip("malformed file", str(exc)) from None
     except ValidationError as exc:
         raise ImportSkip("invalid sketch geometry", str(exc)) from None
-    if not raws:
-        raise ImportSkip("no extrusion")
-    if raws[0].op is not Op.UNION:
-        raise ImportSkip("first extrusion is a cut")
     provenance = {"source": "deepcad", "file": source_name}
     if dropped:
         provenance["dropped_empty_extrudes"] = dropped
-    try:
-        return normalized_model(raws, provenance, model_id)
-    except ValidationError as exc:
-        raise ImportSkip("degenerate extrusion", str(exc)) from None
+    return imported_model(raws, provenance, model_id)
 
 
 def stored_bounding_box(data) -> tuple[np.ndarray, np.ndarray]:

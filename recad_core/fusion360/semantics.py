@@ -35,8 +35,8 @@ from ..contours import polygon_profiles
 from ..curves import CHORD_TOLERANCE, Arc, Circle, Curve, Line, Loop, Profile
 from ..errors import ImportSkip, ValidationError
 from ..model import CADModel
-from ..normalize import SourceExtrusion, normalized_model
-from ..source_loops import AXIS_ALIGNED_DOT, CHAIN_TOLERANCE, chain_loop
+from ..normalize import SourceExtrusion
+from ..source_models import AXIS_ALIGNED_DOT, CHAIN_TOLERANCE, chain_loop, imported_model
 from .reader import (CenterArcSpec, CircleSpec, EllipseSpec, FaceSpec, LineSpec, ModelSpec, NurbsSpec,
                      SketchSpec)
 from .sampling import ellipse_polyline, nurbs_polyline
@@ -317,15 +317,8 @@ def import_model(model: ModelSpec, source_name: str = "") -> CADModel:
         raws, features, polygonized = source_extrusions(model)
     except ValidationError as exc:
         raise ImportSkip("invalid sketch geometry", str(exc)) from None
-    if not raws:
-        raise ImportSkip("no extrusion")
-    if raws[0].op is not Op.UNION:
-        raise ImportSkip("first extrusion is a cut")
     provenance = {"source": "fusion360", "file": source_name, "units": SOURCE_UNITS, "name": model.name,
                   "description": model.description, "features": features}
     if polygonized:
         provenance["polygonized_sketches"] = polygonized
-    try:
-        return normalized_model(raws, provenance, model.id)
-    except ValidationError as exc:
-        raise ImportSkip("degenerate extrusion", str(exc)) from None
+    return imported_model(raws, provenance, model.id)

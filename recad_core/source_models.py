@@ -1,5 +1,6 @@
-"""Rules every importer shares when reading a source sketch: which planes count as
-axis-aligned, and how unordered source curves are chained into one closed loop."""
+"""Rules every importer shares when reading a source model: which planes count as
+axis-aligned, how unordered source curves are chained into one closed loop, and the skip
+reasons of a model whose extrusions cannot be normalized."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import math
 
 import numpy as np
 
+from .boxes import Op
 from .curves import Arc, Circle, Curve, Line, Loop
-from .errors import ImportSkip
+from .errors import ImportSkip, ValidationError
+from .model import CADModel
+from .normalize import SourceExtrusion, normalized_model
 
 #: |normal . axis| above this counts as axis-aligned.
 AXIS_ALIGNED_DOT = 0.999
@@ -49,3 +53,16 @@ def chain_loop(curves: list[Curve]) -> Loop:
     last = chain[-1]
     chain[-1] = Line(last.start, chain[0].start) if isinstance(last, Line) else Arc(last.start, last.mid, chain[0].start)
     return Loop(tuple(chain))
+
+
+def imported_model(raws: list[SourceExtrusion], provenance: dict, model_id: str) -> CADModel:
+    """The normalized model of an importer's source extrusions; ImportSkip with the reason
+    when there is none, the first one is a cut, or normalizing leaves a degenerate one."""
+    if not raws:
+        raise ImportSkip("no extrusion")
+    if raws[0].op is not Op.UNION:
+        raise ImportSkip("first extrusion is a cut")
+    try:
+        return normalized_model(raws, provenance, model_id)
+    except ValidationError as exc:
+        raise ImportSkip("degenerate extrusion", str(exc)) from None

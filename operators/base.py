@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 
 import bpy
+from bpy.props import StringProperty
 
 from ..recad_blender.box_empties import is_box
 from ..recad_blender.properties import TAG
@@ -70,6 +71,21 @@ def active_result(context):
     if obj is not None and obj.recad.role == "EXTRUSION":
         obj = obj.parent
     return obj if obj is not None and obj.recad.role == "RESULT" else None
+
+
+class ExtrusionOperator(RecadOperator):
+    """Mixin of the sketch operators: they act on one extrusion, named or active, in Object
+    mode or while its canvas is being painted."""
+
+    extrusion: StringProperty(name="Extrusion", description="The extrusion object (default: the active one, or "
+                              "the extrusion of the active canvas)", options={"SKIP_SAVE"})
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and context.mode in {"OBJECT", "PAINT_TEXTURE"}
+
+    def target(self, context):
+        return extrusion_target(context, self.extrusion)
 
 
 def extrusion_target(context, name: str):

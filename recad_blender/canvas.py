@@ -12,8 +12,9 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel
-from .properties import TAG
+from .properties import TAG, canvas_of
 
 #: How far the canvas floats outside the face, in normalized units (the model spans [-1, 1]).
 OFFSET = 1e-3
@@ -137,3 +138,17 @@ def stop_painting(context, canvas) -> None:
     if before is not None and len(before) == len(views):
         for view, (kind, colour) in zip(views, before):
             view.shading.type, view.shading.color_type = kind, colour
+
+
+def finish_painting(context, extrusion) -> None:
+    """Done: leave Texture Paint, remove the extrusion's canvas and make its result active
+    (strokes not applied stay in the sketch image)."""
+    canvas = canvas_of(extrusion)
+    if canvas is None:
+        raise ValidationError(f"'{extrusion.name}' has no canvas: Edit Sketch makes one")
+    stop_painting(context, canvas)
+    remove_canvas(canvas)
+    for obj in context.selected_objects:
+        obj.select_set(False)
+    extrusion.parent.select_set(True)
+    context.view_layer.objects.active = extrusion.parent

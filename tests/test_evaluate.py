@@ -145,7 +145,8 @@ def test_a_mesh_folder_keeps_the_closed_meshes(tmp_path):
 
 def test_one_piece_is_the_share_of_valid_parts_that_are_one_solid_overall_and_for_multi_extrusion_parts():
     single = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()))
-    joined = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()), (box((-0.5, -0.5, 0), (0.5, 0.5, 1)), full_sketch()))
+    joined = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()),
+                      (box((-0.5, -0.5, 0), (0.5, 0.5, 1)), full_sketch()))
     apart = model_of((box((-1, -1, -1), (-0.5, 1, 1)), full_sketch()), (box((0.5, -1, -1), (1, 1, 1)), full_sketch()))
     s = models_set("set", [single, joined, apart, apart])
     assert s.pieces == [1, 1, 2, 2]

@@ -22,7 +22,8 @@ def raster_with(rows: slice, cols: slice) -> Sketch:
 
 
 def test_a_solid_is_counted_in_its_connected_pieces():
-    joined = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()), (box((-0.5, -0.5, 0), (0.5, 0.5, 1)), full_sketch()))
+    joined = model_of((box((-1, -1, -1), (1, 1, 0)), full_sketch()),
+                      (box((-0.5, -0.5, 0), (0.5, 0.5, 1)), full_sketch()))
     apart = model_of((box((-1, -1, -1), (-0.5, 1, 1)), full_sketch()), (box((0.5, -1, -1), (1, 1, 1)), full_sketch()))
     assert one_piece(joined) is True and one_piece(apart) is False
     assert piece_count(build_solid(apart).manifold) == 2
@@ -72,7 +73,8 @@ def test_a_raster_box_is_fitted_to_the_material_and_the_solid_stays_the_same():
     np.testing.assert_allclose(fitted.box.min, (-1, -0.5, -1))
     np.testing.assert_allclose(fitted.box.max, (0, 0.5, 0))
     assert fills_face(fitted.sketch) and fitted.sketch.raster.all()
-    before, after = build_solid(model_of((b, sketch))).manifold, build_solid(model_of((fitted.box, fitted.sketch))).manifold
+    before = build_solid(model_of((b, sketch))).manifold
+    after = build_solid(model_of((fitted.box, fitted.sketch))).manifold
     assert after.volume() == pytest.approx(before.volume(), rel=1e-9)
     np.testing.assert_allclose(after.bounding_box(), before.bounding_box(), atol=1e-6)
 
@@ -86,7 +88,8 @@ def test_a_vector_box_is_fitted_without_stretching_its_profiles():
     np.testing.assert_allclose(fitted.box.max, (1, 0.2, 0.5))
     assert fitted.sketch.frame == pytest.approx((1.0, 0.625))  # the profile's own aspect, longer side 1
     assert fills_face(fitted.sketch)
-    before, after = build_solid(model_of((b, sketch))).manifold, build_solid(model_of((fitted.box, fitted.sketch))).manifold
+    before = build_solid(model_of((b, sketch))).manifold
+    after = build_solid(model_of((fitted.box, fitted.sketch))).manifold
     assert after.volume() == pytest.approx(before.volume(), rel=1e-6)
     np.testing.assert_allclose(after.bounding_box(), before.bounding_box(), atol=1e-6)
 

@@ -1,5 +1,5 @@
-"""`recad evaluate`: COV, MMD, JSD, Valid, Novel and Unique of generated sets against
-reference sets (the protocol is `evaluate.py`'s). The protocol options are shared with
+"""`recad evaluate`: COV, MMD, JSD, Valid, Novel, Unique and OnePiece of generated sets
+against reference sets (the protocol is `evaluate.py`'s). The protocol options are shared with
 `recad bench evaluate` and `recad bench all`."""
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def protocol_of(args: argparse.Namespace):
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
-    p = commands.add_parser("evaluate", help="COV, MMD, JSD, Valid, Novel, Unique against a reference set")
+    p = commands.add_parser("evaluate", help="COV, MMD, JSD, Valid, Novel, Unique, OnePiece against a reference set")
     p.add_argument("--generated", action="append", type=_named_dir, metavar="[NAME=]DIR",
                    help="a folder of *.recad.json or mesh files to evaluate (repeatable)")
     p.add_argument("--generate", type=positive_int, metavar="N", help="generate N models first and evaluate them")
@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
         out = output_dir(args.generate_out)
         run_generate(load_pipeline(args), out, count=args.generate, seed=args.seed, fmt="json",
                      sampling=sampling_of(args), progress=False)
-        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps)"))
+        allowed = ", pieces allowed" if args.allow_pieces else ""
+        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps{allowed})"))
     references = [ev.load_set(folder, name) for name, folder in args.reference]
     empty = [r.name for r in references if r.valid == 0]
     if empty:

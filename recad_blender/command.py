@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
     gen.add_argument("--extrusions", type=int, default=0, help="number of extrusions (0: as trained)")
     gen.add_argument("--threads", type=int, help="CPU threads for the model (0: all cores; default: preferences)")
+    gen.add_argument("--allow-pieces", action="store_true", default=None,
+                     help="keep parts that fall into several pieces (default: the preferences' value)")
     gen.add_argument("--no-preview", action="store_true", help="skip the preview picture")
     return parser
 
@@ -83,7 +85,8 @@ def generate(args: argparse.Namespace) -> dict:
         add_boxes_from_json(context, args.boxes)
     chosen = read_settings(context)
     chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode,
-                                 threads=chosen.threads if args.threads is None else args.threads)
+                                 threads=chosen.threads if args.threads is None else args.threads,
+                                 allow_pieces=args.allow_pieces or chosen.allow_pieces)
     clock = time.perf_counter()
     if args.from_boxes or args.boxes is not None:
         outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), args.count,
@@ -104,6 +107,7 @@ def generate(args: argparse.Namespace) -> dict:
                "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes or args.boxes is not None,
                "seed": args.seed,
                "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
+               "allow_pieces": chosen.allow_pieces,
                "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,
                "results": [r.name for r in outcome.results]}
     write_atomic(args.out / "summary.json", json.dumps(summary, indent=2) + "\n")  # last: marks a finished run

@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 from mathutils import Matrix
 
-from ..recad_core import defaults
 from ..recad_core.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel, Extrusion, Normalization
@@ -61,16 +60,14 @@ class Outcome:
         return text
 
 
-def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK,
-                allow_pieces: bool = defaults.ALLOW_PIECES) -> Sampling:
+def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK) -> Sampling:
     """The preferences' sampling options (as the pipeline takes them)."""
     return Sampling(steps=settings.steps, mode=Mode(settings.mode), guidance=guidance, batch_size=batch_size,
-                    device=settings.device, allow_pieces=allow_pieces)
+                    device=settings.device, allow_pieces=settings.allow_pieces)
 
 
 def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None,
-                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None,
-                allow_pieces: bool = defaults.ALLOW_PIECES):
+                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None):
     """Up to `want` valid (model, manifold) pairs, model k the first accepted of its
     candidates (seed, k, 0..max_candidates-1): unlike `recad generate`, which wants the
     share of buildable outputs, an action draws again for any reason, so each slot is
@@ -78,8 +75,8 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
     from ..recad_core.pipeline import Verdict  # lazy: torch, which model_loader sets up
 
     pipe = model_loader.pipeline(settings)
-    sampling = sampling_of(settings, guidance=guidance, batch_size=CHUNK, allow_pieces=allow_pieces)
-    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=allow_pieces)
+    sampling = sampling_of(settings, guidance=guidance, batch_size=CHUNK)
+    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=settings.allow_pieces)
 
     def judge(_: int, generated: Generated) -> Verdict:
         if generated.model is None:
@@ -134,14 +131,14 @@ def _placed(model: CADModel, scale: float, offset) -> CADModel:
 
 def generate_random(context, settings: Settings, count: int, seed: int, guidance: str = "", extrusions: int = 0,
                     size: float = 2.0, location=(0.0, 0.0, 0.0), replace: bool = True,
-                    progress: Progress | None = None, allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+                    progress: Progress | None = None) -> Outcome:
     """`count` models from noise in a grid at `location`, each `size` across (one piece
-    each unless `allow_pieces`)."""
+    each unless the settings allow pieces)."""
     if count < 1 or size <= 0:
         raise ValidationError("count must be at least 1 and size positive")
     kinds = parse_guidance(guidance) if guidance.strip() else None
     conditioning = Conditioning(extrusions=extrusions) if extrusions and kinds is None else Conditioning()
-    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds, allow_pieces)
+    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds)
     replaced = remove_results(context.scene, "random") if replace else 0
     columns = math.ceil(math.sqrt(len(found)))
     step = size * SPACING
@@ -155,17 +152,15 @@ def generate_random(context, settings: Settings, count: int, seed: int, guidance
 
 
 def generate_from_boxes(context, settings: Settings, box_objects: list, count: int = 1, seed: int = 0,
-                        replace: bool = True, progress: Progress | None = None,
-                        allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+                        replace: bool = True, progress: Progress | None = None) -> Outcome:
     """Sketches for the box empties, each reaching all four sides of its box (and one piece
-    when the union boxes hold together, unless `allow_pieces`); the first result fills the
+    when the union boxes hold together, unless the settings allow pieces); the first result fills the
     boxes, further variants stand beside them along +x."""
     (context.view_layer or context.scene.view_layers[0]).update()  # world matrices of boxes moved by scripts
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")
-    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm),
-                                 allow_pieces=allow_pieces)
+    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm))
     replaced = remove_results(context.scene, "boxes") if replace else 0
     out = Outcome(dropped=dropped, replaced=replaced)
     for k, (model, manifold) in enumerate(found):
@@ -175,12 +170,11 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
     return out
 
 
-def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None,
-                 allow_pieces: bool = defaults.ALLOW_PIECES) -> Outcome:
+def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None) -> Outcome:
     """Keep the result's extrusions and add more (RePaint-style completion), in place; the
-    completed part is one piece unless `allow_pieces`."""
+    completed part is one piece unless the settings allow pieces."""
     model = result_model(result)
-    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model), allow_pieces=allow_pieces)
+    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model))
     completed, manifold = found[0]
     update_result(result, completed, manifold)
     return Outcome(results=[result])

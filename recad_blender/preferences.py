@@ -1,4 +1,4 @@
-"""Add-on preferences (device, sampling steps, sketch mode, weights) and the settings every
+"""Add-on preferences (device, sampling steps, sketch mode, weights, pieces) and the settings every
 RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
 the same the command line uses."""
 
@@ -6,7 +6,7 @@ the same the command line uses."""
 from dataclasses import dataclass
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..recad_core import defaults
 
@@ -33,6 +33,7 @@ class Settings:
     weights: str = ""  # empty: the bundled model
     paint_resolution: int = PAINT_RESOLUTION
     threads: int = THREADS
+    allow_pieces: bool = defaults.ALLOW_PIECES
 
 
 class RecadPreferences(bpy.types.AddonPreferences):
@@ -54,6 +55,11 @@ class RecadPreferences(bpy.types.AddonPreferences):
                          description="Threads for the model on the CPU (0: all cores). One is the default: "
                                      "the few models an action samples gain little from more, and threads "
                                      "that compete with Blender's own slow down many times")
+    allow_pieces: BoolProperty(name="Allow pieces", default=defaults.ALLOW_PIECES,
+                               description="Keep generated parts that fall into several pieces. Off: a part "
+                                           "in pieces (or a sketch that does not reach all four sides of a "
+                                           "given box) is drawn again, up to "
+                                           f"{defaults.MAX_CANDIDATES} candidates")
 
     def draw(self, context):
         from . import deps
@@ -68,6 +74,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
         layout.prop(self, "weights_path")
         layout.prop(self, "paint_resolution")
         layout.prop(self, "threads")
+        layout.prop(self, "allow_pieces")
 
 
 def settings(context=None) -> Settings:
@@ -79,4 +86,4 @@ def settings(context=None) -> Settings:
         return Settings()
     return Settings(prefs.device.lower(), prefs.steps, prefs.sketch_mode.lower(),
                     bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "", prefs.paint_resolution,
-                    prefs.threads)
+                    prefs.threads, prefs.allow_pieces)

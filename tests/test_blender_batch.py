@@ -19,11 +19,11 @@ def test_twenty_models_with_meshes_a_blend_a_summary_and_a_preview(blender, tmp_
     out = tmp_path / "batch"
     assert package().cli_main(["generate", "--count", "20", "--out", str(out), "--seed", "7"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["made"] == 20 and len(summary["files"]) == 20
+    assert summary["made"] == 20 and len(summary["files"]) == 20 and summary["allow_pieces"] is False
     for name in summary["files"]:
         mesh = trimesh.load(name, force="mesh")
         mesh.merge_vertices()
-        assert mesh.is_watertight
+        assert mesh.is_watertight and mesh.body_count == 1  # the preference's default: one piece each
     preview = bpy.data.images.load(summary["preview"])
     assert tuple(preview.size) == (512, 512)
     px = np.empty(len(preview.pixels), np.float32)

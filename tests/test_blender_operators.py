@@ -3,6 +3,7 @@ operators and undo do not run headless, so a painted edit is written as pixels."
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 
@@ -246,6 +247,6 @@ def test_generated_parts_are_one_piece_unless_pieces_are_allowed(blender):
     settings = prefs.settings(bpy.context)
     ruled = generation.generate_random(bpy.context, settings, 6, seed=3)
     assert ruled.results and all(pieces.one_piece(m) for m in _models(ruled))
-    allowed = generation.generate_random(bpy.context, settings, 6, seed=3, allow_pieces=True)
+    allowed = generation.generate_random(bpy.context, dataclasses.replace(settings, allow_pieces=True), 6, seed=3)
     assert pieces.PIECES not in allowed.dropped
     assert all(pieces.fills_face(e.sketch) for m in _models(allowed) for e in m.extrusions)  # fitted boxes

@@ -32,6 +32,10 @@ PREVIEW_COUNT = 16
 PREVIEW_COLUMNS = 8
 PREVIEW_SIZE = 160
 
+# --- recad data import-fusion360 -------------------------------------------------------------
+FUSION_SPLIT_FRACTIONS = (0.8, 0.1, 0.1)
+FUSION_WORKERS = 2
+
 # --- recad evaluate (HNC-CAD's eval_cad.py protocol) -----------------------------------------
 EVAL_POINTS = 2000
 EVAL_N_REF = 2500

@@ -7,22 +7,10 @@ import argparse
 import time
 from pathlib import Path
 
+from .. import defaults
 from ..errors import ValidationError
-from ..fusion360.splits import DEFAULT_FRACTIONS, check_fractions
 from ..recad_json import read_json
-from .shared import UsageError, output_dir, positive_int
-
-#: Processes the import runs on unless told otherwise.
-WORKERS = 2
-
-
-def _fractions(text: str) -> tuple[float, float, float]:
-    try:
-        return check_fractions(text.split("/"))
-    except ValidationError:
-        raise argparse.ArgumentTypeError(f"expected train/val/test fractions summing to 1, like 0.8/0.1/0.1, "
-                                         f"got {text!r}") from None
-
+from .shared import UsageError, output_dir, positive_int, split_fractions
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("import-fusion360",
@@ -32,10 +20,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     split = p.add_mutually_exclusive_group()
     split.add_argument("--split", metavar="FILE",
                        help='explicit split table, JSON {"train": [...], "val": [...], "test": [...]} of ids or designs')
-    split.add_argument("--split-fractions", type=_fractions, default=DEFAULT_FRACTIONS, metavar="TRAIN/VAL/TEST",
+    split.add_argument("--split-fractions", type=split_fractions, default=defaults.FUSION_SPLIT_FRACTIONS, metavar="TRAIN/VAL/TEST",
                        help="split each design by a hash of its name with these fractions (default "
-                            + "/".join(f"{f:g}" for f in DEFAULT_FRACTIONS) + ")")
-    p.add_argument("--workers", type=positive_int, default=WORKERS, metavar="W", help=f"processes (default {WORKERS})")
+                            + "/".join(f"{f:g}" for f in defaults.FUSION_SPLIT_FRACTIONS) + ")")
+    p.add_argument("--workers", type=positive_int, default=defaults.FUSION_WORKERS, metavar="W",
+                   help=f"processes (default {defaults.FUSION_WORKERS})")
     p.set_defaults(run=run)
 
 

@@ -11,11 +11,12 @@ from pathlib import Path
 
 from .. import defaults
 from ..dataset import iter_model_paths
-from ..errors import RecadError, RecadFileError
+from ..errors import RecadError, RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..hardware import DEVICES
 from ..options import Mode, Sampler, Sampling
 from ..recad_json import SUFFIX
+from ..splits import check_fractions
 
 #: The exit code of a user error (and of argparse's own).
 EXIT_USAGE = 2
@@ -33,6 +34,15 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
     return value
+
+
+def split_fractions(text: str) -> tuple[float, float, float]:
+    """TRAIN/VAL/TEST fractions, e.g. 0.8/0.1/0.1."""
+    try:
+        return check_fractions(text.split("/"))
+    except ValidationError:
+        raise argparse.ArgumentTypeError(f"expected train/val/test fractions summing to 1, like 0.8/0.1/0.1, "
+                                         f"got {text!r}") from None
 
 
 def output_dir(path: str) -> Path:

@@ -5,18 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import defaults
-from .shared import output_dir, positive_int
-
-
-def _split_fractions(text: str) -> tuple[float, float, float]:
-    try:
-        parts = tuple(float(x) for x in text.split("/"))
-    except ValueError:
-        parts = ()
-    if len(parts) != 3 or min(parts) < 0 or abs(sum(parts) - 1.0) > 1e-6:
-        raise argparse.ArgumentTypeError(f"expected train/val/test fractions summing to 1, like 0.9/0.05/0.05, "
-                                         f"got {text!r}")
-    return parts
+from .shared import output_dir, positive_int, split_fractions
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -29,7 +18,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                    help=f"most extrusions per model (default {defaults.SYNTH_MAX_EXTRUSIONS})")
     p.add_argument("--workers", type=positive_int, default=defaults.SYNTH_WORKERS, metavar="W",
                    help=f"processes (default {defaults.SYNTH_WORKERS})")
-    p.add_argument("--split", type=_split_fractions, metavar="TRAIN/VAL/TEST",
+    p.add_argument("--split", type=split_fractions, metavar="TRAIN/VAL/TEST",
                    help="write OUT/train, OUT/val, OUT/test with these fractions, e.g. 0.9/0.05/0.05")
     p.set_defaults(run=run)
 

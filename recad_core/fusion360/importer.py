@@ -17,14 +17,15 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from .. import recad_json
+from .. import defaults, recad_json
 from ..errors import ImportSkip
 from ..fileio import write_atomic
 from ..model import CADModel
+from ..splits import SPLITS, check_fractions
 from ..validity import check_part
 from .reader import ModelSpec, read_batch
 from .semantics import import_model
-from .splits import DEFAULT_FRACTIONS, SPLITS, SplitTable, check_fractions, design_of, hashed_split
+from .splits import SplitTable, design_of, hashed_split
 
 #: Relative volume difference above which a model is skipped as `volume mismatch`.
 VOLUME_SKIP = 0.05
@@ -98,7 +99,8 @@ def _bar(progress: bool, total: int, desc: str, unit: str):
 
 
 def import_fusion360(src: str | Path, out: str | Path, *, split_table: dict | None = None,
-                     fractions=DEFAULT_FRACTIONS, workers: int = 2, progress: bool = False) -> dict:
+                     fractions=defaults.FUSION_SPLIT_FRACTIONS, workers: int = defaults.FUSION_WORKERS,
+                     progress: bool = False) -> dict:
     """Import every model of the batch scripts below `src` into out/<split>/<id>.recad.json
     and write out/import_report.json; returns the report. `split_table` (an explicit
     `{"train": [...], ...}` of ids or designs) replaces the hashed split by `fractions`."""

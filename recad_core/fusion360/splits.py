@@ -10,31 +10,17 @@ or designs) can be given instead.
 from __future__ import annotations
 
 import hashlib
-import math
 
+from ..defaults import FUSION_SPLIT_FRACTIONS
 from ..errors import ValidationError
-
-SPLITS = ("train", "val", "test")
-#: The default train/validation/test fractions.
-DEFAULT_FRACTIONS = (0.8, 0.1, 0.1)
+from ..splits import check_fractions
 
 
 def design_of(model_id: str) -> str:
     return "_".join(model_id.split("_")[:2])
 
 
-def check_fractions(fractions) -> tuple[float, float, float]:
-    """Three non-negative fractions summing to 1, as floats; ValidationError otherwise."""
-    try:
-        values = tuple(float(f) for f in fractions)
-    except (TypeError, ValueError):
-        values = ()
-    if len(values) != 3 or not all(math.isfinite(v) and v >= 0 for v in values) or abs(sum(values) - 1.0) > 1e-6:
-        raise ValidationError(f"expected three train/val/test fractions summing to 1, got {fractions!r}")
-    return values
-
-
-def hashed_split(model_id: str, fractions=DEFAULT_FRACTIONS) -> str:
+def hashed_split(model_id: str, fractions=FUSION_SPLIT_FRACTIONS) -> str:
     """The split of the id's design: SHA-256 of the design as a number in [0, 1)."""
     train, val, _ = check_fractions(fractions)
     digest = hashlib.sha256(design_of(model_id).encode("utf-8")).digest()

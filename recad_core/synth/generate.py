@@ -24,6 +24,7 @@ from ..errors import ValidationError
 from ..model import CADModel
 from ..normalize import SourceExtrusion, normalized_model
 from ..solid import extrusion_prism
+from ..splits import SPLITS, check_fractions
 from .families import pick
 from .patterns import PATTERNS
 
@@ -114,14 +115,12 @@ def _split_names(split: tuple[float, float, float] | None, count: int, seed: int
     """Split assignment for the count unique models: a seeded permutation cut by the fractions."""
     if split is None:
         return None
-    fractions = np.asarray(split, float)
-    if len(fractions) != 3 or (fractions < 0).any() or not np.isclose(fractions.sum(), 1.0):
-        raise ValueError(f"split fractions must be three non-negative numbers summing to 1, got {split}")
+    fractions = np.asarray(check_fractions(split))
     fractions = fractions / fractions.sum()  # "sums to 1" within rounding: make it exact
     order = np.random.default_rng([seed, 2**31]).permutation(count)
     bounds = np.round(np.cumsum(fractions) * count).astype(int)
     names = np.empty(count, dtype=object)
-    for name, a, b in zip(("train", "val", "test"), [0, *bounds[:2]], bounds):
+    for name, a, b in zip(SPLITS, [0, *bounds[:2]], bounds):
         names[order[a:b]] = name
     return list(names)
 
@@ -178,6 +177,6 @@ def synthesize(count: int, seed: int, out: Path, *, max_extrusions: int = defaul
     report = {"count": count, "seed": seed, "max_extrusions": max_extrusions,
               "drawn": len(written) + duplicates, "duplicates_dropped": duplicates}
     if splits:
-        report["splits"] = {name: splits.count(name) for name in ("train", "val", "test")}
+        report["splits"] = {name: splits.count(name) for name in SPLITS}
     write_atomic(out / "synth_report.json", json.dumps(report, indent=1))
     return report

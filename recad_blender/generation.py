@@ -23,7 +23,7 @@ from ..recad_core.errors import ValidationError
 from ..recad_core.model import CADModel, Extrusion, Normalization
 from ..recad_core.normalize import normalized_boxes
 from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
-from ..recad_core.pieces import PieceRule
+from ..recad_core.pieces import PieceRule, Verdict
 from ..recad_core.fileio import write_atomic
 from ..recad_core.validity import check_part
 from . import model_loader
@@ -72,23 +72,12 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
     candidates (seed, k, 0..max_candidates-1): unlike `recad generate`, which wants the
     share of buildable outputs, an action draws again for any reason, so each slot is
     filled when it can be."""
-    from ..recad_core.pipeline import Verdict  # lazy: torch, which model_loader sets up
-
     pipe = model_loader.pipeline(settings)
     sampling = sampling_of(settings, guidance=guidance, batch_size=CHUNK)
     rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=settings.allow_pieces)
 
     def judge(_: int, generated: Generated) -> Verdict:
-        if generated.model is None:
-            return Verdict(reason=generated.reason, redraw=True)
-        problem = rule.sketch_problem(generated.model)
-        if problem:
-            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-        checked = check_part(generated.model)
-        problem = (checked.reason, checked.detail) if not checked.valid else rule.solid_problem(checked.solid.manifold)
-        if problem:
-            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-        return Verdict(kept=(generated.model, checked.solid.manifold))
+        return rule.judge(generated.model, reason=generated.reason, redraw_invalid=True)
 
     found, dropped, drawn = [], Counter(), 0
     for first in range(0, want, CHUNK):
@@ -97,7 +86,8 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
             drawn += outcome.candidates
             dropped += outcome.dropped
             if outcome.verdict.kept is not None:
-                found.append(outcome.verdict.kept)
+                model, checked = outcome.verdict.kept
+                found.append((model, checked.solid.manifold))
         if progress:
             progress(min(1.0, (first + CHUNK) / want))
     if not found:

@@ -102,19 +102,27 @@ _STAGE_NAMES = {"boxes": "box sampling", "sketches": "sketch sampling", "decode"
 
 
 def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict:
+    """One `recad generate` run in memory: candidates drawn and judged by the one-piece rule
+    (so redraws are part of the cost), valid parts counted."""
+    from .options import Conditioning
+    from .pieces import PieceRule
     from .pipeline import STAGES
+
+    rule = PieceRule.of(boxes=None, allow_pieces=sampling.allow_pieces)
+    geometry = 0.0
+
+    def judge(_: int, generated):
+        nonlocal geometry
+        t0 = time.perf_counter()
+        verdict = rule.judge(generated.model, reason=generated.reason)
+        geometry += time.perf_counter() - t0
+        return verdict
 
     before = Counter(pipeline.timings)
     clock = time.perf_counter()
-    results = pipeline.generate(count, seed=seed, sampling=sampling)
-    geometry, valid = 0.0, 0
-    for generated in results:
-        if generated.model is None:
-            continue
-        t0 = time.perf_counter()
-        valid += check_part(generated.model).valid
-        geometry += time.perf_counter() - t0
+    drawn = pipeline.draw(list(range(count)), seed=seed, sampling=sampling, conditioning=Conditioning(), judge=judge)
     wall = time.perf_counter() - clock
+    valid = sum(d.verdict.kept is not None for d in drawn)
     seconds = {stage: pipeline.timings[stage] - before[stage] for stage in STAGES}
     seconds["geometry"] = geometry
 
@@ -122,6 +130,7 @@ def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict
         return count / s if s > 0 else None
 
     return {"steps": sampling.steps, "count": count, "valid": valid, "valid_share": valid / count,
+            "candidates_per_model": sum(d.candidates for d in drawn) / count,
             "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
             "stage_models_per_s": {k: rate(v) for k, v in seconds.items()}}
 
@@ -137,22 +146,24 @@ def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed
              for k in steps_list]
     return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed,
             "sampler": sampling.sampler.value, "mode": sampling.mode.value, "batch_size": sampling.batch_size,
-            "default": default, "table": table}
+            "allow_pieces": sampling.allow_pieces, "default": default, "table": table}
 
 
 def format_bench_generate(result: dict) -> str:
     d = result["default"]
     lines = [f"recad generate: {result['count']} models, {result['sampler'].upper()} {d['steps']} steps, "
-             f"{result['mode']}, batch {result['batch_size']}",
+             f"{result['mode']}, batch {result['batch_size']}, "
+             f"{'pieces allowed' if result['allow_pieces'] else 'one-piece rule'}",
              f"{'stage':<20}{'seconds':>9}{'models/s':>11}"]
     for stage, name in _STAGE_NAMES.items():
         lines.append(f"{name:<20}{d['seconds'][stage]:>9.2f}{_rate(d['stage_models_per_s'][stage]):>11}")
     lines.append(f"{'end to end':<20}{d['wall_seconds']:>9.2f}{_rate(d['models_per_s']):>11}")
     lines.append("")
-    lines.append(f"{result['sampler'].upper() + ' steps':<12}{'models/s':>10}{'valid':>9}{'of':>7}{'share':>8}")
+    lines.append(f"{result['sampler'].upper() + ' steps':<12}{'models/s':>10}{'valid':>9}{'of':>7}{'share':>8}"
+                 f"{'candidates/model':>18}")
     for row in result["table"]:
         lines.append(f"{row['steps']:<12}{_rate(row['models_per_s']):>10}{row['valid']:>9}{row['count']:>7}"
-                     f"{100 * row['valid_share']:>7.1f}%")
+                     f"{100 * row['valid_share']:>7.1f}%{row['candidates_per_model']:>18.3f}")
     lines.append(describe(result["hardware"]))
     return "\n".join(lines) + "\n"
 

@@ -39,7 +39,7 @@ from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
 from .options import Conditioning, Mode, Sampling
-from .pieces import fit_to_sketch
+from .pieces import Verdict, fit_to_sketch
 from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
@@ -68,17 +68,6 @@ class Generated:
 
     model: CADModel | None
     reason: str | None = None
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """A judge's answer on one candidate: what it keeps (accepted), or why not and whether
-    another candidate of the same model should be drawn."""
-
-    kept: object | None = None
-    reason: str | None = None
-    detail: str = ""
-    redraw: bool = False
 
 
 @dataclass

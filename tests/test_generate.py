@@ -26,7 +26,7 @@ from recad_core.recad_json import dumps, load, save
 from recad_core.retrieval import SketchRetrieval
 from recad_core.options import Conditioning, Sampling
 from recad_core.pieces import fills_face, one_piece
-from recad_core.pipeline import Verdict
+from recad_core.pieces import Verdict
 from recad_core.synth.generate import synth_model
 from recad_core.validity import check_part, read_back
 

@@ -44,10 +44,10 @@ from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..mesh_export import FORMATS
 from ..options import Conditioning, Sampling
-from ..pieces import PieceRule
-from ..pipeline import STAGES, Generated, RecadPipeline, Verdict
+from ..pieces import PieceRule, Verdict
+from ..pipeline import STAGES, Generated, RecadPipeline
 from ..recad_json import SUFFIX, read_json, save
-from ..validity import CHECK_FORMAT, check_part
+from ..validity import CHECK_FORMAT
 
 #: `recad generate --format`: a mesh format, or "json" for the *.recad.json files alone.
 JSON_ONLY = "json"
@@ -184,23 +184,11 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
 
     def judge(i: int, generated: Generated) -> Verdict:
         nonlocal geometry
-        if generated.model is None:
-            return Verdict(reason=generated.reason or "no model")
-        model = replace(generated.model, id=str(i))
+        model = None if generated.model is None else replace(generated.model, id=str(i))
         t0 = time.perf_counter()
-        try:
-            problem = rule.sketch_problem(model)
-            if problem:
-                return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-            checked = check_part(model, fmt=check_fmt, denormalize=conditioning.denormalize)
-            if not checked.valid:
-                return Verdict(reason=checked.reason, detail=checked.detail)
-            problem = rule.solid_problem(checked.solid.manifold)
-            if problem:
-                return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-            return Verdict(kept=(model, checked))
-        finally:
-            geometry += time.perf_counter() - t0
+        verdict = rule.judge(model, reason=generated.reason, fmt=check_fmt, denormalize=conditioning.denormalize)
+        geometry += time.perf_counter() - t0
+        return verdict
 
     bar = tqdm(total=count, initial=skipped, unit="model", desc="generate", file=sys.stderr, disable=not progress)
     try:

@@ -30,6 +30,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=defaults.SEED, metavar="S")
     p.add_argument("--batch-size", type=positive_int, default=defaults.BATCH_SIZE, metavar="B",
                    help=f"models per batch ({defaults.BATCH_SIZE})")
+    p.add_argument("--allow-pieces", action="store_true",
+                   help="time generation without the one-piece rule (no candidates drawn again)")
     add_json_option(p)
     add_model_options(p)
     p.set_defaults(run=run)
@@ -38,7 +40,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..bench import bench_generate, format_bench_generate
 
-    sampling = Sampling(steps=args.steps, batch_size=args.batch_size, device=args.device)
+    sampling = Sampling(steps=args.steps, batch_size=args.batch_size, device=args.device,
+                        allow_pieces=args.allow_pieces)
     result = bench_generate(load_pipeline(args), count=args.count, seed=args.seed, sampling=sampling,
                             steps_list=args.steps_list)
     print(format_bench_generate(result), end="")

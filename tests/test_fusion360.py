@@ -8,6 +8,7 @@ that folder is absent.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import textwrap
@@ -449,6 +450,15 @@ def test_the_command_reports_user_errors_as_recad_errors(tmp_path):
         parse([str(src), "--out", str(tmp_path / "out"), "--split-fractions", "0.5/0.1/0.1"])
     with pytest.raises(SystemExit):
         parse([str(src), "--out", "o", "--split", "s.json", "--split-fractions", "0.8/0.1/0.1"])
+
+
+def test_without_scipy_the_command_names_the_extra_to_install(tmp_path, monkeypatch):
+    src = write_source(tmp_path)
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "scipy" else real(name, *a))
+    args = parse([str(src), "--out", str(tmp_path / "out")])
+    with pytest.raises(RecadError, match=r"pip install 'recad\[fusion360\]'"):
+        args.run(args)
 
 
 # --- real models of the Fusion 360 Gallery (../shared) ----------------------------------------

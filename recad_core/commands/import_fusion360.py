@@ -4,6 +4,7 @@ split by design, each part checked against Fusion's volume, with a skip report."
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 from pathlib import Path
 
@@ -34,7 +35,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{src}: no such file or directory")
     table = read_json(Path(args.split), "--split ") if args.split else None
     out = output_dir(args.out)
-    from ..fusion360 import import_fusion360  # lazy: only this command needs the importer
+    if importlib.util.find_spec("scipy") is None:
+        raise UsageError("the Fusion 360 importer needs scipy: pip install 'recad[fusion360]'")
+    from ..fusion360 import import_fusion360  # lazy: only this command needs the importer (and scipy)
 
     start = time.perf_counter()
     try:

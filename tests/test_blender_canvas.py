@@ -45,6 +45,18 @@ def world(obj, point) -> np.ndarray:
     return (np.array(obj.matrix_world) @ np.append(point, 1.0))[:3]
 
 
+def painted_box(location, size, **kw):
+    """One box filled by Generate from Boxes, with Edit Sketch's canvas on its extrusion:
+    (result, extrusion, canvas)."""
+    add_box(location, size, **kw)
+    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
+    (result,) = results()
+    (extrusion,) = result.children
+    assert bpy.ops.recad.edit_sketch(extrusion=extrusion.name) == {"FINISHED"}
+    (canvas,) = canvases()
+    return result, extrusion, canvas
+
+
 def test_edit_sketch_lays_a_paintable_canvas_on_the_sketch_face(blender):
     result, top = table_top()
     assert bpy.ops.recad.edit_sketch(extrusion=top.name) == {"FINISHED"}
@@ -107,12 +119,7 @@ def test_a_disc_painted_through_the_uv_map_is_cut_from_the_exported_part(blender
 def test_on_every_direction_a_stroke_cuts_the_part_where_it_was_painted_never_mirrored(blender, direction):
     axis = "XYZ".index(direction)
     size = np.array([3.0, 2.0, 2.5])
-    add_box((0.0, 0.0, 0.0), tuple(size), direction=direction)
-    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
-    (result,) = results()
-    (extrusion,) = result.children
-    assert bpy.ops.recad.edit_sketch(extrusion=extrusion.name) == {"FINISHED"}
-    (canvas,) = canvases()
+    result, extrusion, canvas = painted_box((0.0, 0.0, 0.0), tuple(size), direction=direction)
     image = extrusion.recad.sketch
     fill(image, 1.0)
     p = np.zeros(3)
@@ -129,12 +136,7 @@ def test_on_every_direction_a_stroke_cuts_the_part_where_it_was_painted_never_mi
 
 
 def test_a_circle_painted_on_a_two_to_one_face_comes_back_round(blender):
-    add_box((0.0, 0.0, 0.5), (4.0, 2.0, 1.0))
-    assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
-    (result,) = results()
-    (extrusion,) = result.children
-    assert bpy.ops.recad.edit_sketch(extrusion=extrusion.name) == {"FINISHED"}
-    (canvas,) = canvases()
+    result, extrusion, canvas = painted_box((0.0, 0.0, 0.5), (4.0, 2.0, 1.0))
     image = extrusion.recad.sketch
     assert tuple(image.size) == (256, 128)
     fill(image, 0.0)

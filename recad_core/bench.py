@@ -23,7 +23,8 @@ from dataclasses import replace
 from . import defaults
 from .hardware import describe, hardware, torch_hardware
 from .model import CADModel
-from .options import Sampling
+from .options import Conditioning, Sampling
+from .pieces import PieceRule
 from .solid import LoopSource, build_solid
 from .validity import check_part
 
@@ -104,9 +105,7 @@ _STAGE_NAMES = {"boxes": "box sampling", "sketches": "sketch sampling", "decode"
 def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict:
     """One `recad generate` run in memory: candidates drawn and judged by the one-piece rule
     (so redraws are part of the cost), valid parts counted."""
-    from .options import Conditioning
-    from .pieces import PieceRule
-    from .pipeline import STAGES
+    from .pipeline import STAGES  # lazy: torch
 
     rule = PieceRule.of(boxes=None, allow_pieces=sampling.allow_pieces)
     geometry = 0.0

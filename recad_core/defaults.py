@@ -16,6 +16,13 @@ MAX_CANDIDATES = 8
 #: The rule is on unless a run allows pieces (recad generate --allow-pieces).
 ALLOW_PIECES = False
 
+# --- the bundled model (recad generate --model, the Blender Model preference; recad_core/bundled.py) ---
+MODEL = "procedural"
+#: Why MODEL is the default, said in `recad generate --help`, `recad models`, the README and
+#: the Blender preference: one sentence.
+MODEL_REASON = ("procedural is the only bundled model trained so far; the default will be whichever "
+                "bundled model measures better on the held-out Fusion 360 test parts")
+
 # --- output ----------------------------------------------------------------------------------
 MESH_FORMAT = "stl"
 

@@ -1,4 +1,5 @@
-"""Where DDPM training noise and PNDM (or DDPM) sampling happen, for both stages.
+"""Where DDPM training noise and sampling (PNDM, DDPM, DDIM or DPM-Solver++) happen, for
+both stages.
 
 Training is the paper's: epsilon prediction with an L2 loss on x_t = sqrt(abar_t) x_0 +
 sqrt(1 - abar_t) eps. Sampling uses diffusers' schedulers; `sample` also implements the
@@ -16,7 +17,7 @@ from pathlib import Path
 from typing import Callable
 
 import torch
-from diffusers import DDPMScheduler, PNDMScheduler
+from diffusers import DDIMScheduler, DDPMScheduler, DPMSolverMultistepScheduler, PNDMScheduler
 
 from .errors import RecadFileError, ValidationError
 from .options import Sampler
@@ -61,16 +62,26 @@ def ddpm_loss(denoiser: Denoiser, x0: torch.Tensor, scheduler: DDPMScheduler,
     return torch.mean((denoiser(scheduler.add_noise(x0, noise, t), t) - noise) ** 2)
 
 
+#: Each sampler's diffusers class and the options it is built with on top of the training schedule.
+_SAMPLERS = {Sampler.PNDM: (PNDMScheduler, {"skip_prk_steps": True}),
+             Sampler.DDPM: (DDPMScheduler, {}),
+             Sampler.DDIM: (DDIMScheduler, {}),  # step() with its default eta 0: no noise
+             Sampler.DPMSOLVER: (DPMSolverMultistepScheduler, {"algorithm_type": "dpmsolver++"})}
+#: The samplers whose step() draws noise: diffusers draws row b's from generators[b] of the list `sample` passes.
+_STOCHASTIC = frozenset({Sampler.DDPM})
+
+
 def make_sampler(kind: Sampler | str, steps: int, schedule: DDPMScheduler):
-    """A sampling scheduler with `steps` steps on the training noise `schedule`."""
+    """A fresh sampling scheduler (multistep solvers keep state) with `steps` steps on the
+    training noise `schedule`."""
     try:
         kind = Sampler(kind)
     except ValueError:
         raise ValidationError(f"unknown sampler {kind!r}; choose one of {', '.join(s.value for s in Sampler)}") from None
     if steps < 1:
         raise ValidationError("the number of sampling steps must be at least 1")
-    sampler = (PNDMScheduler.from_config(schedule.config, skip_prk_steps=True) if kind is Sampler.PNDM
-               else DDPMScheduler.from_config(schedule.config))
+    cls, options = _SAMPLERS[kind]
+    sampler = cls.from_config(schedule.config, **options)
     sampler.set_timesteps(steps)
     return sampler
 
@@ -87,17 +98,18 @@ def sample(denoiser: Denoiser, shape: tuple[int, ...], generators: list[torch.Ge
            known_mask: torch.Tensor | None = None) -> torch.Tensor:
     """Denoise Gaussian noise of `shape` (one generator per row) on the training `schedule`.
     Where `known_mask` (broadcastable to shape) is true, the sample is replaced by `known`
-    diffused to each step (and by `known` itself at the end)."""
+    diffused to each step (and by `known` itself at the end): the input of every step is
+    x_t on the training schedule, as each sampler expects, whatever it remembers of the
+    steps before."""
     sampler = make_sampler(kind, steps, schedule)
+    extra = {"generator": generators} if Sampler(kind) in _STOCHASTIC else {}
     x = _noise(shape, generators)
     for t in sampler.timesteps:
         if known is not None:
             noised = schedule.add_noise(known, _noise(shape, generators), t.reshape(1).long())
             x = torch.where(known_mask, noised, x)
         eps = denoiser(x, torch.full((shape[0],), int(t), dtype=torch.long))
-        # DDPM adds fresh noise at each step; diffusers draws it per row from the list
-        step = sampler.step(eps, t, x, generator=generators) if Sampler(kind) is Sampler.DDPM else sampler.step(eps, t, x)
-        x = step.prev_sample
+        x = sampler.step(eps, t, x, **extra).prev_sample
     if known is not None:
         x = torch.where(known_mask, known, x)
     return x

@@ -22,10 +22,12 @@ Guidance = tuple[tuple[Direction, Op], ...]
 
 
 class Sampler(str, Enum):
-    """The diffusers scheduler that runs the reverse process."""
+    """The diffusers scheduler that runs the reverse process (`diffusion.make_sampler`)."""
 
     PNDM = "pndm"
     DDPM = "ddpm"
+    DDIM = "ddim"
+    DPMSOLVER = "dpmsolver++"  # multistep, the data-prediction ODE solver
 
     def __str__(self) -> str:
         return self.value

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .. import defaults
 from ..errors import RecadError, RecadFileError, ValidationError
-from ..mesh_export import FORMATS
+from ..mesh_export import EXPORT_FORMATS
 from ..options import Conditioning, Guidance, parse_guidance
 from .shared import add_model_options, add_sampling_options, load_pipeline, output_dir, positive_int, sampling_of
 
@@ -27,8 +27,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=defaults.SEED, metavar="S",
                    help=f"seed (default {defaults.SEED}); same seed, same files")
     p.add_argument("--out", required=True, metavar="DIR", help="where <n>.recad.json, <n>.<format> and summary.json go")
-    p.add_argument("--format", choices=(*FORMATS, "json"), default=defaults.MESH_FORMAT,
-                   help=f"mesh format ({defaults.MESH_FORMAT}), or json for the *.recad.json files alone")
+    p.add_argument("--format", choices=(*EXPORT_FORMATS, "json"), default=defaults.MESH_FORMAT,
+                   help=f"mesh format ({defaults.MESH_FORMAT}), step (B-rep; pip install 'recad[step]'), "
+                        f"or json for the *.recad.json files alone")
     add_sampling_options(p)
     given = p.add_mutually_exclusive_group()
     given.add_argument("--guidance", type=_guidance, metavar="D:OP,...",

@@ -1,5 +1,6 @@
-"""Mesh files from solids (trimesh writes every format). What makes an exported part valid
-is `validity.py`."""
+"""Mesh files from solids (trimesh writes every format), and the list of every file format a
+part is written in: the meshes, and STEP (the B-rep, `step.py`). What makes an exported part
+valid is `validity.py` (and, for STEP, `step.py`)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,10 @@ from .model import Normalization
 from .fileio import write_atomic
 
 FORMATS = ("stl", "obj", "ply", "glb", "3mf")
+#: The B-rep format, with true arcs and circles (needs the `step` extra).
+STEP_FORMAT = "step"
+#: What `recad mesh` and `recad generate` write: a mesh format or STEP.
+EXPORT_FORMATS = (*FORMATS, STEP_FORMAT)
 #: What trimesh's readers raise on bytes that are not a mesh of the format they were told
 #: (truncated or foreign files): parsing, unpacking, decoding and zip errors.
 MESH_READ_ERRORS = (ValueError, KeyError, IndexError, TypeError, struct.error, UnicodeDecodeError,

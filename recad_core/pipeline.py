@@ -34,6 +34,7 @@ import torch
 from . import defaults
 from . import encoding as enc
 from .boxes import Direction, Op
+from .bundled import INDEX_FILE, installed_folder
 from .diffusion import load_schedule, sample, save_schedule, train_scheduler
 from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
@@ -44,10 +45,7 @@ from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
 
-#: The bundled model, shipped inside the package.
-BUNDLED = Path(__file__).resolve().parent / "weights"
-#: The index file of a saved pipeline, and the version of the layout it describes.
-INDEX_FILE = "recad_pipeline.json"
+#: The version of the layout a saved pipeline's index (bundled.INDEX_FILE) describes.
 FORMAT = "recad-pipeline"
 FORMAT_VERSION = 1
 #: Component -> its folder in a saved pipeline (the index records them; these are what we write).
@@ -163,13 +161,13 @@ class RecadPipeline:
 
     @classmethod
     def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE) -> "RecadPipeline":
-        """Load a saved pipeline; with no path, the bundled model (no network)."""
+        """Load a saved pipeline; with no path, the default bundled model (`defaults.MODEL`; no network)."""
         from diffusers import AutoencoderKL
 
         from .models.box_denoiser import BoxDenoiser
         from .models.sketch_denoiser import SketchDenoiser
 
-        root = Path(path) if path is not None else BUNDLED
+        root = Path(path) if path is not None else installed_folder(defaults.MODEL)
         if not root.is_dir():
             raise RecadFileError(f"{root}: no such pipeline folder")
         folders, n_max = read_index(root)

@@ -15,7 +15,8 @@ from bpy_session import (OPERATORS, PKG, USER, add_table, blender, bpy, draw_pan
 def test_the_zip_holds_the_extension_and_nothing_else(extension_zip):
     names = zipfile.ZipFile(extension_zip).namelist()
     assert {"blender_manifest.toml", "__init__.py", "LICENSE"} <= set(names)
-    assert "recad_core/weights/vae/diffusion_pytorch_model.safetensors" in names
+    assert {"recad_core/weights/procedural/vae/diffusion_pytorch_model.safetensors",
+            "recad_core/weights/fusion360/NOTICE", "recad_core/weights/fusion360/LICENSE"} <= set(names)
     tops = {n.split("/")[0] for n in names}
     assert tops == {"blender_manifest.toml", "__init__.py", "LICENSE", "recad_blender", "operators", "recad_core"}
     assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)

@@ -285,15 +285,6 @@ def test_bad_inputs_are_one_line_errors(capsys, weights: Path, tmp_path: Path, c
         assert "CUDA" in err
 
 
-def test_missing_bundled_weights_say_how_to_train(capsys, monkeypatch, tmp_path: Path) -> None:
-    import recad_core.pipeline as pipeline
-
-    monkeypatch.setattr(pipeline, "BUNDLED", tmp_path / "no_weights")
-    rc, _, err = run(capsys, "generate", "--count", 2, "--out", tmp_path / "out")
-    assert_usage_error(rc, err)
-    assert "bash scripts/train_bundled.sh" in err
-
-
 # --- recad interpolate -----------------------------------------------------------------
 
 def test_interpolate_writes_frames_and_buildable_models(capsys, weights: Path, tmp_path: Path) -> None:

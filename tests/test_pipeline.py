@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from recad_core import bundled
 from recad_core import encoding as enc
 from recad_core.boxes import Direction, Op
 from recad_core.diffusion import load_schedule, make_sampler, sample, train_scheduler
@@ -19,7 +20,7 @@ from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
 from recad_core.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
-from recad_core.pipeline import BUNDLED, INDEX_FILE, RecadPipeline
+from recad_core.pipeline import INDEX_FILE, RecadPipeline
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
 from recad_core.synth.generate import synth_model
@@ -260,8 +261,11 @@ def test_an_old_or_foreign_folder_is_a_clear_error(pipeline, tmp_path, case):
         RecadPipeline.from_pretrained(root)
 
 
-def test_the_bundled_model_describes_itself():
-    root = BUNDLED
+@pytest.mark.parametrize("name", bundled.NAMES)
+def test_each_installed_bundled_model_describes_itself(name):
+    if not bundled.model(name).installed:
+        pytest.skip(f"the bundled model {name} is not installed in {bundled.model(name).folder}")
+    root = bundled.model(name).folder
     index = json.loads((root / INDEX_FILE).read_text())
     assert index["n_max"] == json.loads((root / "box_denoiser" / "config.json").read_text())["n_max"]
     assert all((root / folder).is_dir() for folder in index["components"].values())

@@ -7,15 +7,16 @@ from __future__ import annotations
 
 import argparse
 
-from . import (bench_all, bench_evaluate, bench_generate, bench_geometry, bench_synth, compare, evaluate, generate,
-               import_deepcad, import_fusion360, interpolate, mesh, preview, stats, synth, train)
+from . import (bench_all, bench_evaluate, bench_generate, bench_geometry, bench_samplers, bench_synth, compare,
+               evaluate, generate, import_deepcad, import_fusion360, interpolate, mesh, models, preview, stats, synth,
+               train)
 
 #: `recad data ...`, in help order.
 DATA = (import_deepcad, import_fusion360, stats, compare, synth)
 #: `recad bench ...`, in help order.
-BENCH = (bench_geometry, bench_synth, bench_generate, bench_evaluate, bench_all)
+BENCH = (bench_geometry, bench_synth, bench_generate, bench_samplers, bench_evaluate, bench_all)
 #: The other top-level commands, in help order (after data, before bench).
-TOP = (mesh, preview, generate, interpolate, evaluate, train)
+TOP = (mesh, preview, generate, interpolate, evaluate, train, models)
 
 
 def _group(commands: argparse._SubParsersAction, name: str, help: str, modules) -> None:

@@ -11,7 +11,8 @@ from .. import defaults
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..mesh_export import EXPORT_FORMATS
 from ..options import Conditioning, Guidance, parse_guidance
-from .shared import add_model_options, add_sampling_options, load_pipeline, output_dir, positive_int, sampling_of
+from .shared import (add_model_options, add_sampling_options, load_pipeline, output_dir, positive_int, sampling_of,
+                     weights_info)
 
 
 def _guidance(text: str) -> Guidance:
@@ -77,6 +78,6 @@ def run(args: argparse.Namespace) -> int:
     pipeline = load_pipeline(args)
     summary = run_generate(pipeline, out, count=args.count, seed=args.seed, fmt=args.format, sampling=sampling,
                            conditioning=conditioning, resume=args.resume, progress=True,
-                           info={"weights": args.weights or "bundled"})
+                           info=weights_info(args))
     sys.stdout.write(format_summary(summary))
     return 0

@@ -9,7 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .. import defaults
+from .. import bundled, defaults
 from ..dataset import iter_model_paths
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..fileio import write_atomic
@@ -71,8 +71,19 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 
 # --- the learned pipeline ----------------------------------------------------------------
 
+def model_help() -> str:
+    """--model's help: the names, the default and why, and each model's terms of use."""
+    terms = " ".join(f"{m.name}: {m.licence.rstrip('.')}." for m in bundled.MODELS.values())
+    text = (f"a bundled model, {' or '.join(bundled.NAMES)} (default {defaults.MODEL}: {defaults.MODEL_REASON}). "
+            f"{terms} `recad models` lists them")
+    return text.replace("%", "%%")  # argparse formats help with %
+
+
 def add_model_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--weights", metavar="DIR", help="a saved pipeline folder (default: the bundled model)")
+    """--model NAME or --weights DIR (one of them), and --device."""
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--model", choices=bundled.NAMES, metavar="NAME", help=model_help())
+    which.add_argument("--weights", metavar="DIR", help="any saved pipeline folder instead of a bundled model")
     p.add_argument("--device", choices=DEVICES, default=defaults.DEVICE,
                    help=f"where the networks run ({defaults.DEVICE})")
 
@@ -114,17 +125,33 @@ def check_device(device: str) -> None:
         raise UsageError(f"--device cuda: CUDA is not available ({why}); use --device cpu")
 
 
+def model_name(args: argparse.Namespace) -> str | None:
+    """The bundled model the options choose (None when --weights gives a folder)."""
+    return None if args.weights is not None else args.model or defaults.MODEL
+
+
+def weights_info(args: argparse.Namespace) -> dict:
+    """What a run's summary records of the model it sampled."""
+    name = model_name(args)
+    return {"weights": args.weights if name is None else f"bundled:{name}"}
+
+
 def load_pipeline(args: argparse.Namespace):
-    """The pipeline --weights names (default: the bundled model) on --device."""
-    from ..pipeline import BUNDLED, RecadPipeline
+    """The pipeline --weights or --model names (default: the bundled defaults.MODEL) on --device."""
+    from ..pipeline import RecadPipeline
 
     check_device(args.device)
-    if args.weights is not None and not Path(args.weights).is_dir():
-        raise UsageError(f"--weights {args.weights}: no such directory")
-    try:
+    name = model_name(args)
+    if name is None:
+        if not Path(args.weights).is_dir():
+            raise UsageError(f"--weights {args.weights}: no such directory")
         return RecadPipeline.from_pretrained(args.weights, device=args.device)
+    try:
+        folder = bundled.installed_folder(name)
     except RecadFileError as exc:
-        if args.weights is not None:
-            raise
-        raise UsageError(f"the bundled model is missing or incomplete in {BUNDLED} ({exc}); train it with "
-                         f"`bash scripts/train_bundled.sh`, or pass --weights DIR") from None
+        raise UsageError(f"{exc}, or pass --weights DIR") from None
+    try:
+        return RecadPipeline.from_pretrained(folder, device=args.device)
+    except RecadFileError as exc:
+        raise UsageError(f"the bundled model {name!r} is incomplete ({exc}): {bundled.model(name).how_to_install}, "
+                         f"or pass --weights DIR") from None

@@ -63,11 +63,14 @@ class RecadPreferences(bpy.types.AddonPreferences):
 
     def draw(self, context):
         from . import deps
+        from .step_export import STEP_HINT, step_available
 
         layout = self.layout
         missing = deps.missing()
         if missing:
             layout.label(text=deps.message(missing), icon="ERROR")
+        if not step_available():
+            layout.label(text=STEP_HINT, icon="INFO")
         layout.prop(self, "device")
         layout.prop(self, "steps")
         layout.prop(self, "sketch_mode")

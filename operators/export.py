@@ -1,4 +1,5 @@
-"""recad.export: the selected results as STL / OBJ / GLB files (File > Export > RECAD Result)."""
+"""recad.export: the selected results as STL / OBJ / GLB files, or STEP when OCP is installed
+(File > Export > RECAD Result)."""
 
 from pathlib import Path
 
@@ -8,11 +9,20 @@ from bpy_extras.io_utils import ExportHelper
 
 from ..recad_blender.generation import export_result
 from ..recad_blender.objects import scene_results
+from ..recad_blender.step_export import export_step, step_available
 from ..recad_core.errors import ValidationError
 from .base import RecadOperator, active_result
 
 FORMATS = [("STL", "STL", "Stereolithography (.stl)"), ("OBJ", "OBJ", "Wavefront OBJ (.obj)"),
            ("GLB", "GLB", "Binary glTF (.glb)")]
+STEP = ("STEP", "STEP", "STEP AP214 B-rep with true arcs and circles (.step)")
+_WITH_STEP = [*FORMATS, STEP]
+
+
+def format_items(self, context) -> list:
+    """The mesh formats, and STEP when OCP is installed (the lists live at module level, as
+    Blender needs for a dynamic enum)."""
+    return _WITH_STEP if step_available() else FORMATS
 
 
 def targets(context) -> list:
@@ -48,8 +58,8 @@ class RECAD_OT_export(RecadOperator, ExportHelper, bpy.types.Operator):
     bl_label = "Export RECAD Result"
     bl_options = {"REGISTER"}
 
-    format: EnumProperty(name="Format", items=FORMATS, default="STL", update=_format_changed,
-                         description="Mesh file format")
+    format: EnumProperty(name="Format", items=format_items, default=0, update=_format_changed,
+                         description="File format: a closed mesh, or a STEP B-rep")
     filter_glob: StringProperty(default="*.stl", options={"HIDDEN"})
 
     @property
@@ -77,7 +87,8 @@ class RECAD_OT_export(RecadOperator, ExportHelper, bpy.types.Operator):
         suffix = extension(self.format)
         paths = [base.with_suffix(suffix)] if len(chosen) == 1 else \
             [base.with_name(f"{base.stem}_{i}{suffix}") for i in range(len(chosen))]
+        write = export_step if self.format == STEP[0] else lambda r, p: export_result(r, p, self.format.lower())
         for k, (result, path) in enumerate(zip(chosen, paths)):
-            export_result(result, path, self.format.lower())
+            write(result, path)
             progress((k + 1) / len(chosen))
         return f"exported {len(paths)} result(s) to {paths[0].parent}"

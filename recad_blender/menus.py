@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import bpy
 
-#: What File > Export lists for recad.export.
+#: What File > Export lists for recad.export (and with OCP installed, which adds STEP).
 EXPORT_TEXT = "RECAD Result (.stl/.obj/.glb)"
+EXPORT_TEXT_STEP = "RECAD Result (.stl/.obj/.glb/.step)"
 
 
 def add_entry(self, context) -> None:
@@ -14,7 +15,9 @@ def add_entry(self, context) -> None:
 
 
 def export_entry(self, context) -> None:
-    self.layout.operator("recad.export", text=EXPORT_TEXT)
+    from .step_export import step_available
+
+    self.layout.operator("recad.export", text=EXPORT_TEXT_STEP if step_available() else EXPORT_TEXT)
 
 
 def register_add() -> None:

@@ -312,7 +312,7 @@ def test_the_bundled_recipe_is_recad_train_s_defaults() -> None:
     """scripts/train_bundled.sh states no step counts, batch sizes or learning rate: it runs
     the defaults, so the recipe is written once (defaults.TRAIN_*)."""
     script = (REPO / "scripts" / "train_bundled.sh").read_text()
-    runs = [line for line in script.splitlines() if line.startswith("$recad train")]
+    runs = [line.strip() for line in script.splitlines() if line.strip().startswith("$recad train")]
     assert [line.split()[2] for line in runs] == ["vae", "boxes", "sketches", "retrieval"]
     for line in runs:
         assert "--batch-size" not in line and "--lr" not in line and "--n-max" not in line

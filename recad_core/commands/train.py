@@ -66,6 +66,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                    help=f"steps between checkpoints (default {defaults.CHECKPOINT_EVERY})")
     p.add_argument("--max-entries", type=_count(1), default=defaults.RETRIEVAL_MAX_ENTRIES, metavar="M",
                    help=f"retrieval: most sketches in the database (default {defaults.RETRIEVAL_MAX_ENTRIES})")
+    p.add_argument("--augment", action="store_true",
+                   help="show every part under the 24 axis relabellings and mirror flips that keep it an "
+                        "axis-aligned part (the fusion360 recipe; pass it to every stage of a run)")
+    p.add_argument("--one-piece-only", action="store_true",
+                   help="train only on parts whose solid is one connected piece (the fusion360 recipe)")
     p.set_defaults(run=run)
 
 
@@ -73,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     from ..training import stages  # lazy: torch and diffusers load here
     from ..training.loop import process_rank
 
-    common = {"seed": args.seed, "device": args.device, "n_max": args.n_max}
+    common = {"seed": args.seed, "device": args.device, "n_max": args.n_max, "augment": args.augment,
+              "one_piece_only": args.one_piece_only}
     if args.stage == "retrieval":
         s = stages.train_retrieval(args.data, args.out, max_entries=args.max_entries, **common)
         line = (f"retrieval: {s['entries']} sketches ({s['with_profiles']} with vector profiles) "
@@ -87,5 +93,6 @@ def run(args: argparse.Namespace) -> int:
                 f"process(es), final loss {s['final_loss']:.4g}")
     if process_rank()[0] == 0:
         print(f"{line}\n  data: {s['models']} models, {s['unique_rasters']} unique rasters; skipped "
-              f"{s['skipped_unreadable']} unreadable, {s['skipped_over_n_max']} over --n-max\n  output: {s['model']}")
+              f"{s['skipped_unreadable']} unreadable, {s['skipped_over_n_max']} over --n-max, "
+              f"{s['skipped_in_pieces']} in pieces{' (augmented)' if s['augmented'] else ''}\n  output: {s['model']}")
     return 0

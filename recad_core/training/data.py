@@ -20,10 +20,12 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from ..augment import FLIP_CODES, SYMMETRIES, flip_raster, flip_sketch, transform_boxes
 from ..dataset import iter_model_paths, load_models
 from ..encoding import encode_model
 from ..errors import RecadFileError
 from ..model import CADModel
+from ..pieces import one_piece
 from ..sketch import Sketch
 from . import TrainingError
 
@@ -32,8 +34,11 @@ Arrays = dict[str, np.ndarray]
 
 @dataclass(frozen=True, eq=False)
 class TrainingData:
-    """`rasters` (U, 32, 32) bool are the unique rasters, `sketches[u]` one source sketch of
-    raster u, `raster_index[m][i]` the unique raster of extrusion i of `models[m]`."""
+    """`rasters` (V, 32, 32) bool are the unique rasters, `raster_index[m][i]` the unique
+    raster of extrusion i of `models[m]`, and `sketches[u]` one source sketch of each raster
+    that occurs in a model. With `augment`, `rasters` also holds every mirror image of those
+    (`flips[u, code]` is the index of raster u flipped by flip code `code`) and
+    `box_sets` draws one of `augment.SYMMETRIES` per model and epoch."""
 
     models: list[CADModel]
     rasters: np.ndarray
@@ -42,28 +47,71 @@ class TrainingData:
     n_max: int
     unreadable: int
     too_many_extrusions: int
+    in_pieces: int = 0
+    augment: bool = False
+    flips: np.ndarray | None = None
 
     def counts(self) -> dict[str, int]:
         """What was loaded and skipped, for the stages' summaries."""
         return {"models": len(self.models), "unique_rasters": len(self.rasters),
-                "skipped_unreadable": self.unreadable, "skipped_over_n_max": self.too_many_extrusions}
+                "skipped_unreadable": self.unreadable, "skipped_over_n_max": self.too_many_extrusions,
+                "skipped_in_pieces": self.in_pieces, "augmented": self.augment}
+
+    def sketch(self, index: int) -> Sketch:
+        """A sketch whose raster is `rasters[index]` (a source sketch, mirrored if need be)."""
+        if self.flips is None or index < len(self.sketches):
+            return self.sketches[index]
+        u, code = (int(a[0]) for a in np.nonzero(self.flips == index))
+        return flip_sketch(self.sketches[u], code)
+
+    def with_profiles(self) -> np.ndarray:
+        """(V,) whether each raster's sketch has vector profiles (mirrors keep them)."""
+        base = np.array([bool(s.profiles) for s in self.sketches])
+        if self.flips is None:
+            return base
+        out = np.zeros(len(self.rasters), bool)
+        for code in range(len(FLIP_CODES)):
+            out[self.flips[:, code]] |= base
+        return out
 
 
-def load_training_data(data_dir: str | Path, n_max: int) -> TrainingData:
+def _mirror_images(rasters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rasters followed by their new mirror images (deduplicated), and the (U, 4) table of
+    where each raster's flips went."""
+    index = {r.tobytes(): i for i, r in enumerate(rasters)}
+    extra, flips = [], np.zeros((len(rasters), len(FLIP_CODES)), np.int64)
+    for u, raster in enumerate(rasters):
+        for c, code in enumerate(FLIP_CODES):
+            image = flip_raster(raster, code)
+            key = image.tobytes()
+            if key not in index:
+                index[key] = len(rasters) + len(extra)
+                extra.append(image)
+            flips[u, c] = index[key]
+    return (np.concatenate([rasters, np.stack(extra)]) if extra else rasters), flips
+
+
+def load_training_data(data_dir: str | Path, n_max: int, *, augment: bool = False,
+                       one_piece_only: bool = False) -> TrainingData:
     """Every readable model under `data_dir` with at most `n_max` extrusions (the others are
-    counted, not fatal: one bad file must not stop a run on a large import)."""
+    counted, not fatal: one bad file must not stop a run on a large import); with
+    `one_piece_only`, only models whose solid is one connected piece, so the networks learn
+    parts that hold together."""
     try:
         paths = list(iter_model_paths(data_dir))
     except RecadFileError as exc:
         raise TrainingError(f"--data {exc}") from None
     models, index, rasters, sketches = [], [], {}, []
-    unreadable = too_many = 0
+    unreadable = too_many = in_pieces = 0
     for _, item in load_models(paths):
         if not isinstance(item, CADModel):
             unreadable += 1
             continue
         if len(item) > n_max:
             too_many += 1
+            continue
+        if one_piece_only and not one_piece(item):
+            in_pieces += 1
             continue
         slots = []
         for ext in item.extrusions:
@@ -77,9 +125,12 @@ def load_training_data(data_dir: str | Path, n_max: int) -> TrainingData:
         index.append(np.asarray(slots, np.int64))
     if not models:
         raise TrainingError(f"no usable models under {data_dir}: {len(paths)} files, {unreadable} unreadable, "
-                            f"{too_many} with more than --n-max {n_max} extrusions")
-    return TrainingData(models, np.stack([s.raster for s in sketches]), sketches, index, n_max,
-                        unreadable, too_many)
+                            f"{too_many} with more than --n-max {n_max} extrusions, {in_pieces} in pieces")
+    unique = np.stack([s.raster for s in sketches])
+    flips = None
+    if augment:
+        unique, flips = _mirror_images(unique)
+    return TrainingData(models, unique, sketches, index, n_max, unreadable, too_many, in_pieces, augment, flips)
 
 
 class RasterDataset(Dataset):
@@ -106,13 +157,20 @@ def guidance_histogram(models: list[CADModel]) -> list:
 
 def box_sets(data: TrainingData, rng: np.random.Generator) -> Arrays:
     """One epoch of models in a shuffled order, each padded to n_max slots with fresh random
-    duplicates in shuffled slots: coords (M, n_max, 6), guide (M, n_max, 5) and raster
-    (M, n_max), the unique raster of each slot."""
+    duplicates in shuffled slots (and, with augmentation, under a random symmetry each):
+    coords (M, n_max, 6), guide (M, n_max, 5) and raster (M, n_max), the unique raster of
+    each slot."""
     order = rng.permutation(len(data.models))
     encoded = [encode_model(data.models[m], data.n_max, rng) for m in order]
-    return {"coords": np.stack([e["coords"] for e in encoded]),
-            "guide": np.stack([e["guide"] for e in encoded]),
-            "raster": np.stack([data.raster_index[m][e["source"]] for m, e in zip(order, encoded)])}
+    coords, guide = np.stack([e["coords"] for e in encoded]), np.stack([e["guide"] for e in encoded])
+    raster = np.stack([data.raster_index[m][e["source"]] for m, e in zip(order, encoded)])
+    if data.augment:
+        chosen = rng.integers(0, len(SYMMETRIES), len(order))
+        for s in np.unique(chosen):
+            rows = chosen == s
+            coords[rows], guide[rows], codes = transform_boxes(coords[rows], guide[rows], SYMMETRIES[s])
+            raster[rows] = data.flips[raster[rows], codes]
+    return {"coords": coords, "guide": guide, "raster": raster}
 
 
 class EpochBatches:

@@ -81,9 +81,9 @@ def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = default
               batch_size: int = defaults.TRAIN_BATCH["vae"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
               n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
               kl_weight: float = defaults.TRAIN_KL_WEIGHT, network: Mapping[str, Any] | None = None,
-              progress: bool = True) -> dict:
+              progress: bool = True, augment: bool = False, one_piece_only: bool = False) -> dict:
     """The sketch VAE on the dataset's unique rasters (MSE + kl_weight * KL); saved to OUT/vae."""
-    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
+    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     rasters = RasterDataset(data.rasters)
 
     def loss_fn(vae, batch, generator):  # the posterior sample draws from torch's step-seeded RNG
@@ -99,10 +99,11 @@ def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = default
 def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defaults.TRAIN_STEPS["boxes"],
                 batch_size: int = defaults.TRAIN_BATCH["boxes"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
                 n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
-                network: Mapping[str, Any] | None = None, progress: bool = True) -> dict:
+                network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
+                one_piece_only: bool = False) -> dict:
     """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5); the
     dataset's guidance histogram goes into its config. Saved to OUT/box_denoiser."""
-    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
+    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     histogram, scheduler = guidance_histogram(data.models), _schedule(out)
 
     def loss_fn(model, batch, generator):
@@ -120,11 +121,12 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defau
 def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = defaults.TRAIN_STEPS["sketches"],
                    batch_size: int = defaults.TRAIN_BATCH["sketches"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED,
                    device: str = defaults.DEVICE, n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
-                   network: Mapping[str, Any] | None = None, progress: bool = True) -> dict:
+                   network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
+                   one_piece_only: bool = False) -> dict:
     """Stage 2, the sketch denoiser: noise on the slots' VAE latents / latent_scale
     (B, n_max, 3, 4, 4) given the boxes E = E_c || E_g (B, n_max, 11). latent_scale, the std
     of all unique rasters' latents, goes into its config. Saved to OUT/sketch_denoiser."""
-    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
+    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     latents = _encode_all(_load_vae(out, dev), RasterDataset(data.rasters), dev)
     latent_scale = float(latents.std())
     latents = latents / latent_scale
@@ -142,18 +144,18 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = de
     return {**summary, **data.counts(), "latent_scale": latent_scale, "model": str(out / SKETCH_DIR)}
 
 
-def retrieval_choice(sketches: list, max_entries: int, seed: int) -> np.ndarray:
+def retrieval_choice(with_profiles: np.ndarray, max_entries: int, seed: int) -> np.ndarray:
     """Indices (ascending) of at most `max_entries` sketches, drawn by `seed`, those with
-    vector profiles first: retrieval exists to hand out clean curves."""
+    vector profiles (`with_profiles[i]`) first: retrieval exists to hand out clean curves."""
     rng = np.random.default_rng(seed)
-    vector = np.array([i for i, s in enumerate(sketches) if s.profiles], np.int64)
-    raster_only = np.array([i for i, s in enumerate(sketches) if not s.profiles], np.int64)
+    vector, raster_only = np.flatnonzero(with_profiles), np.flatnonzero(~np.asarray(with_profiles, bool))
     order = np.concatenate([rng.permutation(vector), rng.permutation(raster_only)])
     return np.sort(order[:max_entries])
 
 
 def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = defaults.SEED, device: str = defaults.DEVICE,
-                    n_max: int = defaults.N_MAX, max_entries: int = defaults.RETRIEVAL_MAX_ENTRIES) -> dict:
+                    n_max: int = defaults.N_MAX, max_entries: int = defaults.RETRIEVAL_MAX_ENTRIES,
+                    augment: bool = False, one_piece_only: bool = False) -> dict:
     """The retrieval database: VAE posterior means of the training sketches, flattened to 48
     floats, in OUT/retrieval/latents.safetensors ("latents", float32 (M, 48)), and the same
     sketches' Sketch.to_dict() (vector profiles and frame) in OUT/retrieval/sketches.json.gz,
@@ -161,14 +163,15 @@ def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = de
     if max_entries < 1:
         raise TrainingError("--max-entries must be at least 1")
     began = time.perf_counter()
-    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max), resolve_device(device)
-    chosen = retrieval_choice(data.sketches, max_entries, seed)
+    out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
+    chosen = retrieval_choice(data.with_profiles(), max_entries, seed)
+    sketches = [data.sketch(int(i)) for i in chosen]
     latents = _encode_all(_load_vae(out, dev), RasterDataset(data.rasters[chosen]), dev)
     latents = latents.reshape(len(chosen), -1).float().contiguous()
     folder = out / RETRIEVAL_DIR
     if process_rank()[0] == 0:
-        SketchRetrieval(latents, [data.sketches[i].to_dict() for i in chosen]).save(folder)
+        SketchRetrieval(latents, [s.to_dict() for s in sketches]).save(folder)
     _finish(out)
     return {"stage": "retrieval", "entries": len(chosen),
-            "with_profiles": sum(bool(data.sketches[i].profiles) for i in chosen),
+            "with_profiles": sum(bool(s.profiles) for s in sketches),
             "seconds": time.perf_counter() - began, **data.counts(), "model": str(folder)}

@@ -12,7 +12,10 @@ surface samples (model i of every set draws from (run, i), so a set against itse
 COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation. OnePiece is the
 share of a set's valid parts that are one connected solid (`pieces.piece_count` of the built
 solid, of the read-back mesh for mesh files), over all of them and over the parts of more
-than one extrusion; it is a property of the set, not of a run.
+than one extrusion; it is a property of the set, not of a run. Valid (B-rep) is the peers'
+Valid: the share of the raw outputs whose B-rep, written as STEP and read back, passes
+OpenCASCADE's BRepCheck_Analyzer (`step.brep_valid`); it needs the `step` extra and models
+(mesh files have no B-rep), and says so when it is not computed.
 
 **The COV / MMD search.** All 25 million Chamfer pairs of the full protocol would take days
 on two cores (one exact pair is about 2 ms with a KD-tree), but COV needs only each generated
@@ -60,6 +63,7 @@ from .metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and
 from .model import CADModel, Extrusion
 from .pieces import mesh_piece_count, piece_count
 from .recad_json import read_json
+from .step import brep_valid, ocp_problem
 from .validity import check_part, read_back
 
 #: Nodes per axis of the per-cloud distance fields.
@@ -75,8 +79,9 @@ SAFETY = 1.0 - 1e-5
 @dataclass
 class EvalSet:
     """What is evaluated: the valid meshes, the models behind them when the set is models
-    (for Unique / Novel), the raw count Valid is a share of, and each valid part's pieces
-    and (for models) extrusions."""
+    (for Unique / Novel), the raw count Valid is a share of, each valid part's pieces and
+    (for models) extrusions, and how many models pass the B-rep check (None, with the
+    reason in `brep_note`, when it was not computed)."""
 
     name: str
     meshes: list[trimesh.Trimesh]
@@ -84,10 +89,17 @@ class EvalSet:
     total: int
     pieces: list[int] = field(default_factory=list)
     extrusions: list[int] | None = None
+    brep_valid: int | None = None
+    brep_note: str = ""
 
     @property
     def valid(self) -> int:
         return len(self.meshes)
+
+    @property
+    def valid_brep(self) -> float | None:
+        """Percent of the raw outputs whose STEP solid passes BRepCheck_Analyzer."""
+        return None if self.brep_valid is None else 100 * self.brep_valid / self.total
 
     def one_piece(self, multi: bool = False) -> float | None:
         """Percent of the valid parts (of more than one extrusion, with `multi`) that are one
@@ -101,15 +113,21 @@ class EvalSet:
 def models_set(name: str, models: Sequence[CADModel], total: int | None = None) -> EvalSet:
     """Each model checked by `validity.check_part` (built, exported to STL, read back as a
     closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
-    the way HNC-CAD samples its exported files."""
+    the way HNC-CAD samples its exported files. With OCP, every model's B-rep is checked too
+    (`step.brep_valid`), whatever its mesh check says."""
     meshes, pieces, extrusions = [], [], []
+    no_brep = ocp_problem()
+    breps = None if no_brep else 0
     for model in models:
         checked = check_part(model)
         if checked.valid:
             meshes.append(checked.mesh)
             pieces.append(piece_count(checked.solid.manifold))
             extrusions.append(len(model))
-    return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions)
+        if breps is not None:
+            breps += brep_valid(model)
+    return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions,
+                   breps, f"not computed: {no_brep}" if no_brep else "")
 
 
 def _run_total(summary: Path) -> int:
@@ -138,7 +156,8 @@ def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
         mesh, _ = read_back(path.read_bytes(), path.suffix.lower().lstrip("."))
         if mesh is not None:
             meshes.append(mesh)
-    return EvalSet(name, meshes, None, len(files), [mesh_piece_count(m) for m in meshes])
+    return EvalSet(name, meshes, None, len(files), [mesh_piece_count(m) for m in meshes],
+                   brep_note="not computed: mesh files have no B-rep")
 
 
 def sample_clouds(meshes: Sequence[trimesh.Trimesh], points: int, seed: int, center: bool) -> np.ndarray:
@@ -378,6 +397,7 @@ def _subset(rng: np.random.Generator, n: int, limit: int | None) -> np.ndarray:
 
 def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
     row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
+           "Valid_brep": method.valid_brep, "Valid_brep_note": method.brep_note,
            "OnePiece": method.one_piece(), "OnePiece_multi": method.one_piece(multi=True),
            "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
     for metric in ("COV", "MMD", "JSD"):
@@ -445,17 +465,20 @@ def format_table(result: dict) -> str:
         lines += [f"reference: {ref['name']} ({ref['valid']} valid, one piece {_cell(ref['OnePiece'], None, 1)} %, "
                   f"multi-extrusion {_cell(ref['OnePiece_multi'], None, 1)} %); {p['runs']} run(s), "
                   f"{p['points']} points, normalization: {p['normalization']}; search: {p['cov_mmd_search']}",
-                  "| method | COV % | MMD x100 | JSD x100 | Valid % | Novel % | Unique % | OnePiece % "
-                  "| OnePiece multi-ext. % | exact pairs | seconds |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "| method | COV % | MMD x100 | JSD x100 | Valid % | Valid (B-rep) % | Novel % | Unique % "
+                  "| OnePiece % | OnePiece multi-ext. % | exact pairs | seconds |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for r in table["rows"]:
             exact = sum(x["exact_pairs"] for x in r["runs"]) / sum(x["all_pairs"] for x in r["runs"])
             lines.append(f"| {r['method']} | {_cell(r['COV'], r['COV_sd'])} | {_cell(r['MMD'], r['MMD_sd'], 3)} | "
                          f"{_cell(r['JSD'], r['JSD_sd'], 3)} | {_cell(r['Valid'])} | "
+                         f"{_cell(r['Valid_brep']) if r['Valid_brep'] is not None else 'not computed'} | "
                          f"{_cell(r.get('Novel'), None, 1)} | {_cell(r.get('Unique'), None, 1)} | "
                          f"{_cell(r['OnePiece'], None, 1)} | {_cell(r['OnePiece_multi'], None, 1)} | "
                          f"{100 * exact:.3f}% | {r['seconds']:.0f} |")
-        lines.append("")
+        notes = sorted({f"{r['method']}: Valid (B-rep) {r['Valid_brep_note']}" for r in table["rows"]
+                        if r["Valid_brep"] is None})
+        lines += notes + [""]
     return "\n".join(lines)
 
 

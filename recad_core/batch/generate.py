@@ -2,8 +2,9 @@
 
 `run_generate` writes, for each model index n in 0..count-1 that comes out valid,
 `OUT/<n>.recad.json` (the normalized model, id "<n>") and `OUT/<n>.<format>` (none for
-format "json"). Valid means `validity.check_part` accepts it (format "json" is checked
-through its STL bytes). Meshes are in the model's source units when the conditioning has a
+format "json"). Valid means `validity.check_part` accepts it (formats "json" and "step" are
+checked through their STL bytes; a "step" model must also pass `step.step_of_checked`, or
+it is invalid with that reason). Meshes are in the model's source units when the conditioning has a
 normalization (box-conditional: the user's units; completion: the partial model's), else
 normalized. An invalid model is counted in the summary by reason, never aborts the run, and
 leaves no file (a stale one from an earlier run is removed).
@@ -42,16 +43,17 @@ from tqdm import tqdm
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
-from ..mesh_export import FORMATS
+from ..mesh_export import EXPORT_FORMATS, STEP_FORMAT
 from ..options import Conditioning, Sampling
 from ..pieces import PieceRule, Verdict
 from ..pipeline import STAGES, Generated, RecadPipeline
 from ..recad_json import SUFFIX, read_json, save
+from ..step import require_ocp, step_of_checked
 from ..validity import CHECK_FORMAT
 
 #: `recad generate --format`: a mesh format, or "json" for the *.recad.json files alone.
 JSON_ONLY = "json"
-OUTPUT_FORMATS = (*FORMATS, JSON_ONLY)
+OUTPUT_FORMATS = (*EXPORT_FORMATS, JSON_ONLY)
 #: Stages timed in the summary: the pipeline's, then build + export + read-back.
 SUMMARY_STAGES = (*STAGES, "geometry")
 PROGRESS_FILE, SUMMARY_FILE = ".progress.json", "summary.json"
@@ -142,6 +144,8 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     if count < 1:
         raise ValidationError("count must be at least 1")
     pipeline.check_options(sampling, conditioning)  # bad options fail here, before anything is written
+    if fmt == STEP_FORMAT:
+        require_ocp()
     out = Path(out)
     options = run_options(count=count, seed=seed, fmt=fmt, sampling=sampling, conditioning=conditioning)
     progress_path = out / PROGRESS_FILE
@@ -180,7 +184,7 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     geometry = 0.0
     batches = 0
     clock = time.perf_counter()
-    check_fmt = CHECK_FORMAT if fmt == JSON_ONLY else fmt
+    check_fmt = CHECK_FORMAT if fmt in (JSON_ONLY, STEP_FORMAT) else fmt
 
     def judge(i: int, generated: Generated) -> Verdict:
         nonlocal geometry
@@ -189,6 +193,17 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
         verdict = rule.judge(model, reason=generated.reason, fmt=check_fmt, denormalize=conditioning.denormalize)
         geometry += time.perf_counter() - t0
         return verdict
+
+    def file_of(model, checked) -> tuple[bytes | None, tuple[str, str] | None]:
+        """(the bytes of OUT/<n>.<format>, None), or (None, (reason, detail)) when the
+        kept candidate's STEP file fails its check."""
+        nonlocal geometry
+        if fmt != STEP_FORMAT:
+            return checked.data, None
+        t0 = time.perf_counter()
+        stepped = step_of_checked(model, checked, denormalize=conditioning.denormalize)
+        geometry += time.perf_counter() - t0
+        return stepped.data, (None if stepped.valid else (stepped.reason, stepped.detail))
 
     bar = tqdm(total=count, initial=skipped, unit="model", desc="generate", file=sys.stderr, disable=not progress)
     try:
@@ -206,16 +221,16 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
                     continue
                 paths = output_paths(out, i, fmt)
                 verdict = outcome.verdict
-                if verdict.kept is not None:
-                    model, checked = verdict.kept
+                data, problem = file_of(*verdict.kept) if verdict.kept is not None else (None, None)
+                if verdict.kept is not None and problem is None:
                     if fmt != JSON_ONLY:
-                        write_atomic(paths[1], checked.data)
-                    save(model, paths[0])
+                        write_atomic(paths[1], data)
+                    save(verdict.kept[0], paths[0])
                     failed.pop(i, None)
                 else:
                     for p in paths:  # no stale file from an earlier run may stand for an invalid model
                         p.unlink(missing_ok=True)
-                    failed[i] = (verdict.reason, verdict.detail)
+                    failed[i] = problem or (verdict.reason, verdict.detail)
                 done.add(i)
                 bar.update()
             save_progress()

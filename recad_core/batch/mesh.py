@@ -1,5 +1,5 @@
-"""Batch meshing behind `recad mesh`: every model file checked by `validity.check_part`,
-the valid ones written as `OUT/<id>.<format>`, the rest counted by reason in
+"""Batch meshing behind `recad mesh`: every model file checked by `validity.check_part`
+(and, for STEP, by `step.check_step`), the valid ones written as `OUT/<id>.<format>`, the rest counted by reason in
 `OUT/summary.json`. One unreadable or invalid file never ends the run; an invalid model
 leaves no mesh (a stale one from an earlier run is removed)."""
 
@@ -17,9 +17,10 @@ from .. import defaults
 from ..dataset import load_models
 from ..errors import RecadFileError
 from ..fileio import write_atomic
+from ..mesh_export import STEP_FORMAT
 from ..recad_json import model_id
 from ..solid import LoopSource
-from ..validity import check_part
+from ..step import check_file, require_ocp
 
 SUMMARY_FILE = "summary.json"
 
@@ -34,6 +35,8 @@ def run_mesh(paths: Sequence[Path], out: Path, *, fmt: str = defaults.MESH_FORMA
              described_input: str = "") -> dict:
     """Mesh the model files at `paths` into `out`; returns the summary (also OUT/summary.json).
     `described_input` is what the summary names as the input (the folder or file given)."""
+    if fmt == STEP_FORMAT:
+        require_ocp()  # before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     failures, seen = [], {}
@@ -51,7 +54,7 @@ def run_mesh(paths: Sequence[Path], out: Path, *, fmt: str = defaults.MESH_FORMA
         else:
             seen[item.id] = path
             target = out / f"{item.id}.{fmt}"
-            checked = check_part(item, fmt=fmt, denormalize=denormalize, source=source)
+            checked = check_file(item, fmt=fmt, denormalize=denormalize, source=source)
             if checked.valid:
                 write_atomic(target, checked.data)
                 failure = None

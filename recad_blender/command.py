@@ -18,6 +18,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..recad_core import bundled
 from ..recad_core.errors import RecadError, ValidationError
 from . import deps
 from .preferences import SKETCH_MODES
@@ -40,6 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--blend", type=Path, help="open this .blend first (the box layout)")
     gen.add_argument("--boxes", type=Path, help="add box empties from a JSON list of {min, max, direction, op} "
                      "(world units) to the scene first; implies --from-boxes")
+    gen.add_argument("--model", choices=bundled.NAMES,
+                     help="the bundled model, instead of the preferences' Model or Weights. "
+                          + bundled.choosing_help().replace("%", "%%"))
     gen.add_argument("--steps", type=int, help="sampling steps (default: the preferences' value)")
     gen.add_argument("--mode", choices=[m.lower() for m, *_ in SKETCH_MODES], help="sketch mode (default: preferences)")
     gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
@@ -84,6 +88,8 @@ def generate(args: argparse.Namespace) -> dict:
     if args.boxes is not None:
         add_boxes_from_json(context, args.boxes)
     chosen = read_settings(context)
+    if args.model is not None:  # named here, a bundled model replaces the preferences' Weights folder too
+        chosen = dataclasses.replace(chosen, model=args.model, weights="")
     chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode,
                                  threads=chosen.threads if args.threads is None else args.threads,
                                  allow_pieces=args.allow_pieces or chosen.allow_pieces)
@@ -105,7 +111,7 @@ def generate(args: argparse.Namespace) -> dict:
         preview = str(render_preview.render(outcome.results, args.out / "preview.png"))
     summary = {"command": "generate", "count": args.count, "made": len(outcome.results),
                "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes or args.boxes is not None,
-               "seed": args.seed,
+               "seed": args.seed, "weights": chosen.weights or f"bundled:{chosen.model}",
                "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
                "allow_pieces": chosen.allow_pieces,
                "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,

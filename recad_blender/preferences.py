@@ -1,5 +1,5 @@
-"""Add-on preferences (device, sampling steps, sketch mode, weights, pieces) and the settings every
-RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
+"""Add-on preferences (model, device, sampling steps, sketch mode, weights, pieces) and the settings
+every RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
 the same the command line uses."""
 
 
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from ..recad_core import defaults
+from ..recad_core import bundled, defaults
 
 #: The extension's package (e.g. "bl_ext.user_default.recad"): the preferences' id.
 ADDON = __package__.rpartition(".")[0]
@@ -17,6 +17,9 @@ SKETCH_MODES = [
     ("RETRIEVAL", "Retrieval", "Each generated sketch takes the vector loops of its nearest training sketch"),
     ("CONTOUR", "Contour", "Contour extraction of the decoded raster sketch"),
 ]
+#: The bundled models; each item's description is the terms it is used under (its folder's NOTICE).
+MODELS = [(m.name, m.name, f"Trained on {m.trained_on}. {m.licence}") for m in bundled.MODELS.values()]
+MODEL_DESCRIPTION = f"The bundled model that generates (when Weights is empty). {bundled.choosing_help()}"
 DEVICES = [("CPU", "CPU", "Run the model on the CPU"), ("CUDA", "CUDA", "Run the model on an NVIDIA GPU")]
 #: Pixels along the longer side of a sketch image prepared for painting.
 PAINT_RESOLUTION = 256
@@ -27,10 +30,11 @@ THREADS = 1
 
 @dataclass(frozen=True)
 class Settings:
+    model: str = defaults.MODEL
     device: str = defaults.DEVICE
     steps: int = defaults.STEPS
     mode: str = defaults.MODE
-    weights: str = ""  # empty: the bundled model
+    weights: str = ""  # empty: the bundled `model`
     paint_resolution: int = PAINT_RESOLUTION
     threads: int = THREADS
     allow_pieces: bool = defaults.ALLOW_PIECES
@@ -39,6 +43,7 @@ class Settings:
 class RecadPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON
 
+    model: EnumProperty(name="Model", items=MODELS, default=defaults.MODEL, description=MODEL_DESCRIPTION)
     device: EnumProperty(name="Device", items=DEVICES, default=defaults.DEVICE.upper(),
                          description="Where the model runs")
     steps: IntProperty(name="Sampling steps", default=defaults.STEPS, min=2, max=1000,
@@ -46,8 +51,8 @@ class RecadPreferences(bpy.types.AddonPreferences):
     sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default=defaults.MODE.upper(),
                               description="Where a generated sketch's curves come from")
     weights_path: StringProperty(name="Weights", subtype="DIR_PATH", default="",
-                                 description="A folder saved by RecadPipeline.save_pretrained; empty for the "
-                                             "bundled model")
+                                 description="A folder saved by RecadPipeline.save_pretrained, used instead "
+                                             "of the bundled Model; empty for the bundled Model")
     paint_resolution: IntProperty(name="Paint resolution", default=PAINT_RESOLUTION, min=64, max=2048,
                                   description="Pixels along the longer side of a sketch prepared for painting "
                                               "(the shorter side follows the sketch face's proportions)")
@@ -71,6 +76,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
             layout.label(text=deps.message(missing), icon="ERROR")
         if not step_available():
             layout.label(text=STEP_HINT, icon="INFO")
+        layout.prop(self, "model")
         layout.prop(self, "device")
         layout.prop(self, "steps")
         layout.prop(self, "sketch_mode")
@@ -87,6 +93,7 @@ def settings(context=None) -> Settings:
     prefs = getattr(addon, "preferences", None)
     if prefs is None:
         return Settings()
-    return Settings(prefs.device.lower(), prefs.steps, prefs.sketch_mode.lower(),
-                    bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "", prefs.paint_resolution,
-                    prefs.threads, prefs.allow_pieces)
+    return Settings(model=prefs.model, device=prefs.device.lower(), steps=prefs.steps,
+                    mode=prefs.sketch_mode.lower(),
+                    weights=bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "",
+                    paint_resolution=prefs.paint_resolution, threads=prefs.threads, allow_pieces=prefs.allow_pieces)

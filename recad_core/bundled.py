@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import defaults
 from .errors import RecadFileError, ValidationError
 
 #: The folder that holds one folder per bundled model.
@@ -24,7 +25,7 @@ INDEX_FILE = "recad_pipeline.json"
 #: The file in a pipeline folder that states the terms its weights are used under.
 NOTICE_FILE = "NOTICE"
 #: The terms of a model whose folder has no NOTICE.
-PROJECT_LICENCE = "the project's licence (GPL-3.0-or-later, LICENSE at the repository root)"
+PROJECT_LICENCE = "the project's licence (LICENSE at the repository root)"
 
 
 @dataclass(frozen=True)
@@ -53,12 +54,18 @@ class BundledModel:
 #: The bundled models, by name, in the order they are listed.
 MODELS = {model.name: model for model in (
     BundledModel("procedural", "procedurally generated parts (recad data synth)",
-                 "train it with `bash scripts/train_bundled.sh` (docs/model.md)"),
+                 "train it with `bash scripts/train_bundled.sh procedural` (docs/model.md)"),
     BundledModel("fusion360", "the train split of the imported Fusion 360 Gallery parts (docs/fusion360.md)",
-                 "train it on the imported Fusion 360 Gallery parts and install it there, as docs/model.md "
-                 "(Bundled models) describes"),
+                 "train it on the Fusion 360 Gallery parts with `bash scripts/train_bundled.sh fusion360` "
+                 "(docs/model.md, docs/fusion360.md)"),
 )}
 NAMES = tuple(MODELS)
+
+
+def choosing_help() -> str:
+    """What a user reads where they choose a model: the default and why, and each model's terms."""
+    terms = " ".join(f"{m.name}: {m.licence.rstrip('.')}." for m in MODELS.values())
+    return f"Default {defaults.MODEL}: {defaults.MODEL_REASON}. {terms}"
 
 
 def notice(folder: str | Path) -> str | None:

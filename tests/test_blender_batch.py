@@ -74,6 +74,14 @@ def test_bad_arguments_are_an_exit_status_and_a_message(blender, tmp_path, capsy
     assert not (tmp_path / "summary.json").exists()
 
 
+def test_a_bundled_model_named_on_the_command_line_is_the_one_used(blender, tmp_path, capsys):
+    main = package().cli_main
+    assert main(["generate", "--model", "procedural", "--count", "1", "--out", str(tmp_path), "--no-preview"]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["weights"] == "bundled:procedural"
+    assert main(["generate", "--model", "deepcad", "--out", str(tmp_path / "bad")]) == 2
+    assert "invalid choice: 'deepcad'" in capsys.readouterr().err
+
+
 def test_python_dash_m_recad_blender_runs_the_same_command(installed, tmp_path):
     env = {**os.environ, "BLENDER_USER_RESOURCES": USER, "OMP_NUM_THREADS": "1"}
     done = subprocess.run([sys.executable, "-m", "recad_blender", "generate", "--count", "2", "--out",

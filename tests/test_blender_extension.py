@@ -7,6 +7,8 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
+
 from bpy_session import (OPERATORS, PKG, USER, add_table, blender, bpy, draw_panel, enabled,  # noqa: F401
                          extension_zip, installed, package)
 
@@ -31,6 +33,43 @@ def test_installing_the_zip_enables_it_and_registers_every_operator(blender):
     assert bpy.context.preferences.addons[PKG].preferences.steps == 25
     obj = bpy.data.objects.new("plain", None)
     assert obj.recad.role == "NONE"
+
+
+def test_the_model_preference_offers_the_bundled_models_with_their_terms_and_a_change_reloads(blender, monkeypatch,
+                                                                                             tmp_path):
+    bundled = sys.modules[f"{PKG}.recad_core.bundled"]
+    defaults = sys.modules[f"{PKG}.recad_core.defaults"]
+    preferences = sys.modules[f"{PKG}.recad_blender.preferences"]
+    loader = sys.modules[f"{PKG}.recad_blender.model_loader"]
+    prefs = bpy.context.preferences.addons[PKG].preferences
+    prop = prefs.bl_rna.properties["model"]
+    assert prefs.model == defaults.MODEL and prop.default == defaults.MODEL
+    assert [item.identifier for item in prop.enum_items] == ["procedural", "fusion360"]
+    assert prop.enum_items["fusion360"].description.endswith(bundled.model("fusion360").licence)
+    assert "non-commercial research only" in prop.enum_items["fusion360"].description.lower()
+    assert "fusion360: Non-commercial research only" in prop.description and defaults.MODEL_REASON in prop.description
+    # two installed models (both the procedural weights) and one that is not
+    root = tmp_path / "weights"
+    root.mkdir()
+    for name in ("procedural", "fusion360"):
+        (root / name).symlink_to(bundled.WEIGHTS / "procedural", target_is_directory=True)
+    monkeypatch.setattr(bundled, "WEIGHTS", root)
+    loader.forget()
+    try:
+        first = loader.pipeline(preferences.settings(bpy.context))
+        assert loader.pipeline(preferences.settings(bpy.context)) is first
+        prefs.model = "fusion360"
+        assert preferences.settings(bpy.context).model == "fusion360"
+        assert loader.pipeline(preferences.settings(bpy.context)) is not first
+        (root / "fusion360").unlink()
+        (root / "fusion360").mkdir()
+        loader.forget()
+        with pytest.raises(sys.modules[f"{PKG}.recad_core.errors"].RecadFileError,
+                           match="'fusion360' is not installed"):
+            loader.pipeline(preferences.settings(bpy.context))
+    finally:
+        prefs.model = defaults.MODEL
+        loader.forget()
 
 
 def test_without_torch_only_the_base_registers_and_says_what_is_missing(blender, monkeypatch, capsys):

@@ -157,5 +157,5 @@ def test_help_names_the_default_why_and_the_fusion360_terms(capsys, command: lis
     rc, out, _ = run(capsys, *command, "--help")
     text = " ".join(out.split())
     assert rc == 0
-    assert f"(default {defaults.MODEL}: {' '.join(defaults.MODEL_REASON.split())})" in text
+    assert f"Default {defaults.MODEL}: {' '.join(defaults.MODEL_REASON.split())}." in text
     assert "fusion360: Non-commercial research only" in text

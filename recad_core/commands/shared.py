@@ -73,9 +73,7 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 
 def model_help() -> str:
     """--model's help: the names, the default and why, and each model's terms of use."""
-    terms = " ".join(f"{m.name}: {m.licence.rstrip('.')}." for m in bundled.MODELS.values())
-    text = (f"a bundled model, {' or '.join(bundled.NAMES)} (default {defaults.MODEL}: {defaults.MODEL_REASON}). "
-            f"{terms} `recad models` lists them")
+    text = f"a bundled model, {' or '.join(bundled.NAMES)}. {bundled.choosing_help()} `recad models` lists them"
     return text.replace("%", "%%")  # argparse formats help with %
 
 

@@ -81,7 +81,9 @@ def make_sampler(kind: Sampler | str, steps: int, schedule: DDPMScheduler):
     if steps < 1:
         raise ValidationError("the number of sampling steps must be at least 1")
     cls, options = _SAMPLERS[kind]
-    sampler = cls.from_config(schedule.config, **options)
+    # from_config leaves out the values a schedule built in code took by default, so the
+    # spacing is given: else DPM-Solver++ would space its steps its own way until saved
+    sampler = cls.from_config(schedule.config, timestep_spacing=schedule.config.timestep_spacing, **options)
     sampler.set_timesteps(steps)
     return sampler
 

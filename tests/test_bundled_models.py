@@ -18,7 +18,7 @@ from recad_core.recad_json import save
 
 from helpers import box, full_sketch, model_of
 
-SHARED_LICENCE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "fusion360_build123d" / "LICENSE.md"
+SHARED_LICENCE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fusion360_build123d" / "LICENSE.md"
 #: One model, two steps, meshes left out: the real bundled model, quickly.
 QUICK = ("--count", "1", "--steps", "2", "--format", "json")
 
@@ -37,8 +37,9 @@ def assert_usage_error(rc: int, err: str) -> None:
 def weights_root(monkeypatch, tmp_path: Path) -> Path:
     """A bundled-weights folder with neither model installed; fusion360 has its real NOTICE."""
     root = tmp_path / "weights"
-    (root / "procedural").mkdir(parents=True)
-    shutil.copytree(bundled.WEIGHTS / "fusion360", root / "fusion360")
+    for name in bundled.NAMES:
+        (root / name).mkdir(parents=True)
+    shutil.copy(bundled.WEIGHTS / "fusion360" / bundled.NOTICE_FILE, root / "fusion360")
     monkeypatch.setattr(bundled, "WEIGHTS", root)
     return root
 

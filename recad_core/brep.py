@@ -27,7 +27,7 @@ from .contours import extract_cross_section, polygon_profiles
 from .curves import Arc, Circle, Line, Loop, Profile
 from .errors import RecadError
 from .model import CADModel, Extrusion
-from .solid import MIN_VOLUME, LoopSource, _from_profiles, face_section
+from .solid import MIN_VOLUME, LoopSource, _from_profiles, extrusion_prism, face_section
 
 #: How to get OCP, as every message about it says.
 INSTALL_HINT = "pip install 'recad[step]'"
@@ -37,6 +37,8 @@ STRETCH_TOLERANCE = 1e-9
 #: Curves whose ends come closer than this on the face (normalized units) are left out of a
 #: wire (OCCT's own confusion distance, Precision::Confusion()).
 MIN_EDGE = 1e-7
+#: Relative precision of `shape_volume`'s integration.
+VOLUME_PRECISION = 1e-9
 
 
 class StepUnavailable(RecadError):
@@ -60,11 +62,15 @@ def require_ocp() -> None:
 
 @dataclass(frozen=True, eq=False)
 class Brep:
-    """A built model as an OCC shape when it builds, else a short reason and where."""
+    """A built model as an OCC shape when it builds, else a short reason and where.
+    `polygon_gap` is how far the mesh builder's prisms are from these (the sum over the
+    extrusions of |exact prism volume - polygonized prism volume|, normalized units): how
+    much the two solids may differ because the mesh polygonizes arcs and circles."""
 
     shape: Any = None
     reason: str | None = None
     detail: str = ""
+    polygon_gap: float = 0.0
 
     @property
     def valid(self) -> bool:
@@ -72,11 +78,14 @@ class Brep:
 
 
 def shape_volume(shape) -> float:
+    """The shape's volume by adaptive integration to VOLUME_PRECISION (the fixed-order
+    default is exact on planes and cylinders, but off by 0.2% on the B-spline surfaces
+    that a stretching transform makes)."""
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
 
     props = GProp_GProps()
-    BRepGProp.VolumeProperties_s(shape, props)
+    BRepGProp.VolumeProperties_s(shape, props, VOLUME_PRECISION)
     return props.Mass()
 
 
@@ -256,11 +265,12 @@ def build_brep(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Brep:
     in `solid.build_solid` (an empty sketch, a Boolean OCCT reports failed, an empty
     solid). Raises StepUnavailable without OCP."""
     require_ocp()
-    result = None
+    result, gap = None, 0.0
     for i, ext in enumerate(model.extrusions):
         prisms = extrusion_prisms(ext, source)
         if not prisms:
             return Brep(None, "empty sketch", f"extrusion {i}")
+        gap += abs(sum(shape_volume(p) for p in prisms) - extrusion_prism(ext, source).volume())
         if result is None:
             result = prisms[0] if len(prisms) == 1 else _boolean(Op.UNION, prisms[:1], prisms[1:])
         else:
@@ -269,7 +279,7 @@ def build_brep(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Brep:
             return Brep(None, "B-rep Boolean failed", f"after extrusion {i} ({ext.box.op.value})")
         if shape_volume(result) <= MIN_VOLUME:
             return Brep(None, "empty solid", f"after extrusion {i} ({ext.box.op.value})")
-    return Brep(_unified(result))
+    return Brep(_unified(result), polygon_gap=gap)
 
 
 def transformed(shape, matrix: np.ndarray):

@@ -63,7 +63,8 @@ from .metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and
 from .model import CADModel, Extrusion
 from .pieces import mesh_piece_count, piece_count
 from .recad_json import read_json
-from .step import brep_valid, ocp_problem
+from .brep import ocp_problem
+from .step import brep_valid
 from .validity import check_part, read_back
 
 #: Nodes per axis of the per-cloud distance fields.

@@ -1,12 +1,15 @@
 """STEP files (AP214) of the B-rep (`brep.py`), and their check: a part's STEP file is good
 when the mesh check passes (`validity.check_part`, the one validity rule), the B-rep builds,
 the file reads back with STEPControl_Reader as a shape that BRepCheck_Analyzer passes, and
-its volume agrees with the manifold solid's within VOLUME_TOLERANCE.
+its volume agrees with the manifold solid's.
 
 The two volumes differ because STEP keeps arcs and circles exact while the mesh polygonizes
-them (`curves.CHORD_TOLERANCE`) and the mesh builder closes and snaps its sections to a
-grid (`solid.GRID`); a larger difference means the two builders disagree on the part.
-Measured on the 296 DeepCAD samples and 1,000 generated parts (docs/benchmarks.md).
+them (`curves.CHORD_TOLERANCE`, at least 8 segments a circle: a tiny circle's octagon has
+10% less area), and because the mesh builder closes and snaps its sections to a grid
+(`solid.GRID`). So they agree when the difference is within the polygonization's own share
+(`brep.Brep.polygon_gap`, each prism exact against polygonized) plus VOLUME_TOLERANCE of
+the volume; more means the two builders disagree on the part. Measured on the 296 DeepCAD
+samples and 1,000 generated parts (docs/benchmarks.md).
 
 Coordinates are written as they are (normalized, or the model's source units with
 `denormalize`) and STEP labels them millimetres, OCCT's default unit. The file's time
@@ -27,13 +30,16 @@ from .model import CADModel
 from .solid import LoopSource
 from .validity import CHECK_FORMAT, Checked, check_part
 
-#: Largest relative difference between a STEP file's volume and the manifold solid's (see
-#: the module docstring; the measured spread is in docs/benchmarks.md).
+#: Largest relative difference between a STEP file's volume and the manifold solid's beyond
+#: the polygonization's share (see the module docstring; the measured spread is in
+#: docs/benchmarks.md).
 VOLUME_TOLERANCE = 0.005
 #: The STEP schema written: AP214, what the peers' files and most CAD programs use.
 SCHEMA = "AP214IS"
 #: FILE_NAME's time stamp (ISO 8601), fixed so that files are reproducible.
 TIME_STAMP = "2000-01-01T00:00:00"
+#: The product a file holds, when the model has no id.
+PRODUCT = "recad part"
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +51,7 @@ class StepChecked:
     data: bytes | None = None
     volume: float = 0.0
     solid_volume: float = 0.0
+    polygon_gap: float = 0.0  # `brep.Brep.polygon_gap` in the file's units
     reason: str | None = None
     detail: str = ""
 
@@ -67,22 +74,28 @@ def _quiet() -> None:
 
 
 def step_bytes(shape, name: str = "") -> bytes | None:
-    """The shape as AP214 STEP file bytes (OCCT writes through a file), or None when the
-    writer refuses the shape."""
+    """The shape as AP214 STEP file bytes, its product named `name` (OCCT writes through a
+    file), or None when the writer refuses the shape."""
     from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
     from OCP.IFSelect import IFSelect_RetDone
     from OCP.Interface import Interface_Static
     from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+    from OCP.StepBasic import StepBasic_Product
     from OCP.TCollection import TCollection_HAsciiString
 
     require_ocp()
     _quiet()
     Interface_Static.SetCVal_s("write.step.schema", SCHEMA)
-    Interface_Static.SetCVal_s("write.step.product.name", name or "recad part")
     writer = STEPControl_Writer()
     if writer.Transfer(shape, STEPControl_AsIs) != IFSelect_RetDone:
         return None
-    APIHeaderSection_MakeHeader(writer.Model()).SetTimeStamp(TCollection_HAsciiString(TIME_STAMP))
+    model = writer.Model()
+    APIHeaderSection_MakeHeader(model).SetTimeStamp(TCollection_HAsciiString(TIME_STAMP))
+    for i in range(1, model.NbEntities() + 1):  # OCCT numbers its products per session: name it here
+        entity = model.Value(i)
+        if isinstance(entity, StepBasic_Product):
+            entity.SetId(TCollection_HAsciiString(name or PRODUCT))
+            entity.SetName(TCollection_HAsciiString(name or PRODUCT))
     with tempfile.TemporaryDirectory(prefix="recad-step-") as tmp:
         path = Path(tmp) / "part.step"
         if writer.Write(str(path)) != IFSelect_RetDone:
@@ -128,12 +141,15 @@ def step_of_checked(model: CADModel, checked: Checked, *, denormalize: bool = Fa
         return StepChecked(checked, reason="STEP unreadable", detail="STEPControl_Reader found no shape")
     if not analyzer_valid(back):
         return StepChecked(checked, reason="invalid B-rep", detail="BRepCheck_Analyzer fails the STEP shape read back")
-    expected = checked.solid.volume * abs(float(np.linalg.det(matrix[:3, :3])))
-    found = StepChecked(checked, data, shape_volume(back), expected)
-    if not abs(found.volume_difference) <= VOLUME_TOLERANCE:
-        return StepChecked(checked, volume=found.volume, solid_volume=expected, reason="STEP volume differs",
+    units = abs(float(np.linalg.det(matrix[:3, :3])))  # volume of a normalized unit cube in the file
+    expected = checked.solid.volume * units
+    found = StepChecked(checked, data, shape_volume(back), expected, polygon_gap=brep.polygon_gap * units)
+    if not abs(found.volume - expected) <= VOLUME_TOLERANCE * expected + found.polygon_gap:
+        return StepChecked(checked, volume=found.volume, solid_volume=expected, polygon_gap=found.polygon_gap,
+                           reason="STEP volume differs",
                            detail=f"STEP {found.volume:.6g} vs solid {expected:.6g} "
-                                  f"({100 * found.volume_difference:+.3f}%, tolerance {100 * VOLUME_TOLERANCE:g}%)")
+                                  f"({100 * found.volume_difference:+.3f}%; allowed: polygonized arcs "
+                                  f"{100 * found.polygon_gap / expected:.3f}% + {100 * VOLUME_TOLERANCE:g}%)")
     return found
 
 

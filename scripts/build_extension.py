@@ -6,7 +6,8 @@ with the Python dependencies downloaded as wheels for the target Python, the whe
 written into the staged manifest with the range of Blender versions whose Python the wheels
 are built for, and the zip is built and then validated.
 
-    python scripts/build_extension.py                 # dist/recad-<version>-linux_x64.zip
+    python scripts/build_extension.py                 # dist/recad-<version>-linux_x64-py311.zip
+    python scripts/build_extension.py --with-step     # ...-py311-step.zip: also OCP, for STEP export
     python scripts/build_extension.py --no-wheels     # dist/recad-<version>-nowheels.zip
     python scripts/build_extension.py --python 3.13 --torch /path/torch-...-cp313-...whl
 """
@@ -34,6 +35,9 @@ BLENDERS_BY_PYTHON = {"3.11": ("4.2.0", "5.1.0"), "3.13": ("5.1.0", None)}
 #: manylinux tags a Linux x86_64 Blender (glibc >= 2.28) can load, newest first.
 LINUX_X64 = ("manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_26_x86_64", "manylinux_2_17_x86_64",
              "manylinux2014_x86_64", "manylinux_2_5_x86_64", "manylinux1_x86_64", "linux_x86_64")
+#: OCP's wheels (the `step` extra) are built for glibc 2.31 and later only, so a zip with
+#: STEP export accepts those tags too, and needs a Linux with glibc >= 2.31.
+STEP_LINUX_X64 = ("manylinux_2_31_x86_64", "manylinux_2_30_x86_64", "manylinux_2_29_x86_64", *LINUX_X64)
 
 
 def blender_ext_tool() -> Path:
@@ -48,9 +52,11 @@ def blender_ext_tool() -> Path:
     return found[-1]
 
 
-def requirements(python: str, torch: str | None) -> list[str]:
-    """The core's pinned dependencies; torch as its CPU build (or the given wheel file)."""
-    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+def requirements(python: str, torch: str | None, *, with_step: bool = False) -> list[str]:
+    """The core's pinned dependencies (and the `step` extra's); torch as its CPU build (or
+    the given wheel file)."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    deps = project["dependencies"] + (project["optional-dependencies"]["step"] if with_step else [])
     out = []
     for dep in deps:
         name = dep.split("==")[0].strip().lower()
@@ -63,12 +69,13 @@ def requirements(python: str, torch: str | None) -> list[str]:
     return out
 
 
-def download_wheels(reqs: list[str], python: str, dest: Path, extra_index: str | None) -> list[Path]:
+def download_wheels(reqs: list[str], python: str, dest: Path, extra_index: str | None,
+                    platforms: tuple[str, ...] = LINUX_X64) -> list[Path]:
     """Binary wheels of `reqs` and their dependencies for CPython `python` on Linux x86_64."""
     tag = python.replace(".", "")
     cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--only-binary=:all:", "--dest", str(dest),
            "--python-version", python, "--implementation", "cp", "--abi", f"cp{tag}"]
-    for platform in LINUX_X64:
+    for platform in platforms:
         cmd += ["--platform", platform]
     if extra_index:
         cmd += ["--extra-index-url", extra_index]
@@ -116,20 +123,24 @@ def run_tool(*args: str) -> None:
 
 
 def build(out: Path, *, python: str = "3.11", wheels: bool = True, torch: str | None = None,
-          extra_index: str | None = None) -> Path:
-    """Build and validate the zip; returns its path."""
+          extra_index: str | None = None, with_step: bool = False) -> Path:
+    """Build and validate the zip (`with_step`: OCP's wheels too, for STEP export); returns
+    its path."""
     if wheels and python not in BLENDERS_BY_PYTHON:
         raise SystemExit(f"error: no known Blender runs Python {python}; choose {', '.join(BLENDERS_BY_PYTHON)}")
+    if with_step and not wheels:
+        raise SystemExit("error: --with-step bundles OCP's wheels; it cannot go with --no-wheels")
     version = tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
     out.mkdir(parents=True, exist_ok=True)
-    suffix = f"linux_x64-py{python.replace('.', '')}" if wheels else "nowheels"
+    suffix = (f"linux_x64-py{python.replace('.', '')}" + ("-step" if with_step else "")) if wheels else "nowheels"
     target = out / f"recad-{version}-{suffix}.zip"
     with tempfile.TemporaryDirectory(prefix="recad-ext-") as scratch:
         scratch = Path(scratch)
         found: list[Path] = []
         if wheels:
             (scratch / "download").mkdir()
-            found = download_wheels(requirements(python, torch), python, scratch / "download", extra_index)
+            found = download_wheels(requirements(python, torch, with_step=with_step), python, scratch / "download",
+                                    extra_index, STEP_LINUX_X64 if with_step else LINUX_X64)
         (scratch / "recad").mkdir()
         stage(scratch / "recad", found, python)
         run_tool("build", "--source-dir", str(scratch / "recad"), "--output-filepath", str(target))
@@ -144,11 +155,13 @@ def main(argv: list[str] | None = None) -> int:
                         "(tested), 3.13 for Blender 5.1+ (needs --torch)")
     parser.add_argument("--no-wheels", action="store_true", help="leave the dependencies out (for a "
                         "Blender whose Python already has them, and for the tests)")
+    parser.add_argument("--with-step", action="store_true", help="bundle OCP (the step extra) too, so Export "
+                        "Result offers STEP (about 68 MB more; needs glibc >= 2.31)")
     parser.add_argument("--torch", help="torch requirement or wheel file (default: the pinned CPU build)")
     parser.add_argument("--extra-index-url", help="an extra package index for pip (e.g. PyTorch's CPU index)")
     args = parser.parse_args(argv)
     path = build(args.out, python=args.python, wheels=not args.no_wheels, torch=args.torch,
-                 extra_index=args.extra_index_url)
+                 extra_index=args.extra_index_url, with_step=args.with_step)
     print(f"{path} ({path.stat().st_size / 2**20:.1f} MiB)")
     return 0
 

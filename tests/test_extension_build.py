@@ -45,6 +45,18 @@ def test_torch_is_asked_for_as_its_cpu_build_and_numpy_is_left_to_blender():
     assert "numpy" in other  # 1.26.4 has no 3.13 wheels; any numpy resolves the others
 
 
+def test_with_step_adds_the_step_extras_pinned_ocp_and_the_default_does_not():
+    step = tomllib.loads((Path(build_extension.ROOT) / "pyproject.toml").read_text())[
+        "project"]["optional-dependencies"]["step"]
+    assert step == ["cadquery-ocp-novtk==7.9.3.1.1"]
+    assert set(step) <= set(build_extension.requirements("3.11", None, with_step=True))
+    assert not set(step) & set(build_extension.requirements("3.11", None))
+    assert build_extension.STEP_LINUX_X64[0] == "manylinux_2_31_x86_64"  # OCP's oldest glibc
+    assert "manylinux_2_31_x86_64" not in build_extension.LINUX_X64  # the default zip stays as it was
+    with pytest.raises(SystemExit, match="--with-step bundles OCP's wheels"):
+        build_extension.build(Path("unused"), wheels=False, with_step=True)
+
+
 @pytest.fixture(scope="module")
 def full_zip(tmp_path_factory) -> Path:
     """Built once: downloads the wheels from the package index (about 290 MB) and validates."""
@@ -64,6 +76,18 @@ def test_the_full_zip_bundles_the_wheels(full_zip):
     assert "+cpu" in torch and "cp311" in torch
     assert manifest["platforms"] == ["linux-x64"]
     assert (manifest["blender_version_min"], manifest["blender_version_max"]) == ("4.2.0", "5.1.0")
+
+
+@pytest.mark.network
+@pytest.mark.slow
+def test_the_step_zip_adds_ocp_and_its_proxy_to_the_full_zips_wheels(full_zip, tmp_path):
+    step_zip = build_extension.build(tmp_path, python="3.11", wheels=True, with_step=True)
+    assert step_zip.name.endswith("-linux_x64-py311-step.zip")
+    wheels, with_step = (
+        {Path(w).name for w in tomllib.loads(zipfile.ZipFile(z).read("blender_manifest.toml").decode())["wheels"]}
+        for z in (full_zip, step_zip))
+    added = sorted(w.split("-")[0] for w in with_step - wheels)
+    assert added == ["cadquery_ocp_novtk", "cadquery_ocp_proxy"] and wheels <= with_step
 
 
 #: Run by a Python that has only bpy (and the numpy it brings), like a Blender install.

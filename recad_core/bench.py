@@ -1,6 +1,7 @@
 """Every benchmark behind `recad bench`: geometry throughput, the synthetic-data generator,
-generation per stage and per step count, and the evaluation protocol; `bench_all` runs each
-with its defaults. Each result records the hardware it ran on (`hardware.py`).
+generation per stage and per step count, the samplers' speed and quality, and the evaluation
+protocol; `bench_all` runs each with its defaults. Each result records the hardware it ran on
+(`hardware.py`).
 
 Geometry: two paths are timed because they cost differently and the learned pipeline uses
 both: vector profiles (LoopSource.AUTO on models that have them) and contour extraction of
@@ -20,11 +21,14 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import replace
 
+import numpy as np
+
 from . import defaults
+from .errors import ValidationError
 from .hardware import describe, hardware, torch_hardware
 from .model import CADModel
-from .options import Conditioning, Sampling
-from .pieces import PieceRule
+from .options import Conditioning, Sampler, Sampling
+from .pieces import PieceRule, piece_count
 from .solid import LoopSource, build_solid
 from .validity import check_part
 
@@ -102,9 +106,10 @@ _STAGE_NAMES = {"boxes": "box sampling", "sketches": "sketch sampling", "decode"
                 "geometry": "geometry"}
 
 
-def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict:
+def _timed_draw(pipeline, count: int, seed: int, sampling: Sampling) -> tuple[dict, list]:
     """One `recad generate` run in memory: candidates drawn and judged by the one-piece rule
-    (so redraws are part of the cost), valid parts counted."""
+    (so redraws are part of the cost), valid parts counted; the figures and the kept
+    (model, checked part) pairs."""
     from .pipeline import STAGES  # lazy: torch
 
     rule = PieceRule.of(boxes=None, allow_pieces=sampling.allow_pieces)
@@ -118,9 +123,9 @@ def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict
         return verdict
 
     before = Counter(pipeline.timings)
-    clock = time.perf_counter()
+    clock, cpu = time.perf_counter(), time.process_time()
     drawn = pipeline.draw(list(range(count)), seed=seed, sampling=sampling, conditioning=Conditioning(), judge=judge)
-    wall = time.perf_counter() - clock
+    wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
     valid = sum(d.verdict.kept is not None for d in drawn)
     seconds = {stage: pipeline.timings[stage] - before[stage] for stage in STAGES}
     seconds["geometry"] = geometry
@@ -128,10 +133,12 @@ def _timed_generate(pipeline, count: int, seed: int, sampling: Sampling) -> dict
     def rate(s: float) -> float | None:
         return count / s if s > 0 else None
 
-    return {"steps": sampling.steps, "count": count, "valid": valid, "valid_share": valid / count,
-            "candidates_per_model": sum(d.candidates for d in drawn) / count,
-            "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
-            "stage_models_per_s": {k: rate(v) for k, v in seconds.items()}}
+    row = {"steps": sampling.steps, "count": count, "valid": valid, "valid_share": valid / count,
+           "candidates_per_model": sum(d.candidates for d in drawn) / count,
+           "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
+           "cpu_seconds": cpu, "models_per_cpu_s": rate(cpu),  # what a busy machine's wall clock hides
+           "stage_models_per_s": {k: rate(v) for k, v in seconds.items()}}
+    return row, [d.verdict.kept for d in drawn if d.verdict.kept is not None]
 
 
 def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed: int = defaults.SEED,
@@ -140,8 +147,8 @@ def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed
     and end-to-end models/s and valid share for each of `steps_list` (the run at
     sampling.steps is reused when it is in the list). Nothing is written."""
     sampling = sampling or Sampling(device=pipeline.device)
-    default = _timed_generate(pipeline, count, seed, sampling)
-    table = [default if k == sampling.steps else _timed_generate(pipeline, count, seed, replace(sampling, steps=k))
+    default = _timed_draw(pipeline, count, seed, sampling)[0]
+    table = [default if k == sampling.steps else _timed_draw(pipeline, count, seed, replace(sampling, steps=k))[0]
              for k in steps_list]
     return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed,
             "sampler": sampling.sampler.value, "mode": sampling.mode.value, "batch_size": sampling.batch_size,
@@ -167,13 +174,118 @@ def format_bench_generate(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+# --- the samplers -----------------------------------------------------------------------
+
+#: The samplers and step counts `recad bench samplers` compares, and the quality bar: a
+#: faster setting must match PNDM at 25 steps within that setting's run-to-run spread.
+BENCH_SAMPLERS = (Sampler.PNDM, Sampler.DPMSOLVER, Sampler.DDIM)
+BENCH_SAMPLER_STEPS = (5, 10, 15, 25)
+BASELINE = (Sampler.PNDM, 25)
+_METRICS = ("COV", "MMD", "JSD")
+_FIGURES = ("models_per_s", "models_per_cpu_s", "valid_share", "candidates_per_model") + _METRICS
+
+
+def _mean_sd(values: list[float]) -> tuple[float, float]:
+    return float(np.mean(values)), float(np.std(values))
+
+
+def within_spread(row: dict, baseline: dict) -> bool:
+    """Whether a setting matches the baseline's quality: COV at least the baseline's mean
+    less one run-to-run standard deviation, MMD at most its mean plus one."""
+    return row["COV"] >= baseline["COV"] - baseline["COV_sd"] and row["MMD"] <= baseline["MMD"] + baseline["MMD_sd"]
+
+
+def sampler_grid(samplers: Sequence[Sampler], steps_list: Sequence[int]) -> list[tuple[Sampler, int]]:
+    """Every (sampler, steps) of the benchmark; a grid without the baseline is a ValidationError."""
+    grid = [(Sampler(s), k) for s in samplers for k in steps_list]
+    if BASELINE not in grid:
+        raise ValidationError(f"the grid must hold the baseline {BASELINE[0].value} at {BASELINE[1]} steps")
+    return grid
+
+
+def bench_samplers(pipeline, reference, protocol, *, count: int = defaults.BENCH_GENERATE_COUNT,
+                   seed: int = defaults.SEED, runs: int = defaults.EVAL_RUNS,
+                   samplers: Sequence[Sampler] = BENCH_SAMPLERS, steps_list: Sequence[int] = BENCH_SAMPLER_STEPS,
+                   sampling: Sampling | None = None, progress=None) -> dict:
+    """Each (sampler, steps) of the grid, `runs` times: `count` models from noise drawn as
+    `bench generate` draws them (models/s, strictly valid share, candidates per model), then
+    COV / MMD / JSD of the kept ones against the `reference` EvalSet. Run r generates from
+    seed + r and evaluates with the protocol's seed + r, every setting against the same
+    reference clouds, so the settings of a run differ only by their sampler. The rows give the
+    runs' mean and standard deviation, and whether each is within the baseline's spread
+    (`within_spread`); `recommended` is the fewest steps that are (best MMD among equals)."""
+    from .evaluate import EvalSet, evaluate
+
+    sampling = sampling or Sampling(device=pipeline.device)
+    grid = sampler_grid(samplers, steps_list)
+    say = progress or (lambda _: None)
+    per_run: dict[tuple[Sampler, int], list[dict]] = {g: [] for g in grid}
+    for run in range(runs):
+        sets = []
+        for sampler, steps in grid:
+            row, kept = _timed_draw(pipeline, count, seed + run, replace(sampling, sampler=sampler, steps=steps))
+            per_run[sampler, steps].append(row)
+            # the judge's checked parts, as evaluate.models_set would make them (no B-rep check)
+            sets.append(EvalSet(f"{sampler.value} {steps}", [c.mesh for _, c in kept], [m for m, _ in kept], count,
+                                [piece_count(c.solid.manifold) for _, c in kept], [len(m) for m, _ in kept]))
+            say(f"run {run + 1}/{runs} {sampler.value} {steps} steps: {row['valid']} valid of {count}, "
+                f"{row['models_per_s']:.1f} models/s")
+        if any(s.valid == 0 for s in sets):
+            raise ValidationError(f"run {run + 1}: {', '.join(s.name for s in sets if s.valid == 0)} made no valid "
+                                  f"part to evaluate")
+        table = evaluate(sets, [reference], replace(protocol, runs=1, seed=protocol.seed + run))["tables"][0]
+        for g, row in zip(grid, table["rows"]):
+            per_run[g][-1].update({m: row[m] for m in _METRICS})
+    rows = []
+    for (sampler, steps), results in per_run.items():
+        row = {"sampler": sampler.value, "steps": steps, "runs": results}
+        for figure in _FIGURES:
+            row[figure], row[figure + "_sd"] = _mean_sd([r[figure] for r in results])
+        rows.append(row)
+    baseline = rows[grid.index(BASELINE)]
+    for row in rows:
+        row["within_spread"] = within_spread(row, baseline)
+    matching = [r for r in rows if r["within_spread"]]  # the baseline always is
+    recommended = min(matching, key=lambda r: (r["steps"], r["MMD"]))
+    return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed, "runs": runs,
+            "mode": sampling.mode.value, "batch_size": sampling.batch_size, "allow_pieces": sampling.allow_pieces,
+            "reference": {"name": reference.name, "models": reference.total, "valid": reference.valid},
+            "protocol": protocol.describe(), "baseline": {"sampler": BASELINE[0].value, "steps": BASELINE[1]},
+            "rule": "COV >= baseline mean - sd and MMD <= baseline mean + sd (sd over the baseline's runs)",
+            "table": rows, "recommended": {"sampler": recommended["sampler"], "steps": recommended["steps"]}}
+
+
+def format_bench_samplers(result: dict) -> str:
+    """The result as a Markdown table (mean ± sd over the runs), the recommendation after it."""
+    base = result["baseline"]
+    name = f"{base['sampler']} {base['steps']}"
+    lines = [f"recad bench samplers: {result['count']} models from noise per setting and run, {result['runs']} runs "
+             f"(seeds {result['seed']}..{result['seed'] + result['runs'] - 1}), {result['mode']}, batch "
+             f"{result['batch_size']}, {'pieces allowed' if result['allow_pieces'] else 'one-piece rule'}; against "
+             f"{result['reference']['name']} ({result['reference']['valid']} valid references)",
+             "",
+             f"| sampler | steps | models/s | models/CPU-s | valid % | candidates/model | COV % | MMD x100 | "
+             f"JSD x100 | within {name}'s spread |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in result["table"]:
+        lines.append(f"| {r['sampler']} | {r['steps']} | {r['models_per_s']:.1f} ± {r['models_per_s_sd']:.1f} | "
+                     f"{r['models_per_cpu_s']:.1f} ± {r['models_per_cpu_s_sd']:.1f} | "
+                     f"{100 * r['valid_share']:.1f} | {r['candidates_per_model']:.3f} | "
+                     f"{r['COV']:.2f} ± {r['COV_sd']:.2f} | {r['MMD']:.3f} ± {r['MMD_sd']:.3f} | "
+                     f"{r['JSD']:.3f} ± {r['JSD_sd']:.3f} | {'yes' if r['within_spread'] else 'no'} |")
+    rec = result["recommended"]
+    lines += ["", f"fewest steps within {name}'s spread ({result['rule']}): {rec['sampler']} {rec['steps']}",
+              describe(result["hardware"])]
+    return "\n".join(lines) + "\n"
+
+
 # --- recad evaluate --------------------------------------------------------------------
 
 def bench_evaluate(protocol, *, count: int = defaults.BENCH_EVALUATE_COUNT, seed: int = defaults.SEED) -> dict:
     """Seconds of the evaluation protocol on procedural parts (`count` 'generated' ones of
     seed+2 against `protocol.n_ref` references of seed+1), so it runs with no data: building
     the meshes, then per run the sampling, the distance fields and estimates, and the exact pairs."""
-    from .evaluate import evaluate, models_set
+    from .evaluate import EvalSet, evaluate
 
     clock = time.perf_counter()
     generated = models_set("generated", synthetic_models(count, seed + 2))

@@ -266,8 +266,8 @@ def test_every_command_is_a_module_with_add_parser_and_run() -> None:
         assert callable(module.add_parser) and callable(module.run), module.__name__
     leaves = {("data", "import-deepcad"), ("data", "import-fusion360"), ("data", "stats"), ("data", "compare"),
               ("data", "synth"), ("mesh",), ("preview",), ("generate",), ("interpolate",), ("evaluate",), ("train",),
-              ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
-              ("bench", "all")}
+              ("models",), ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
+              ("bench", "samplers"), ("bench", "all")}
     found = set()
 
     def walk(p: argparse.ArgumentParser, path: tuple[str, ...]) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,12 @@ def plate(frame=(1.0, 1.0), hole=Circle((0.5, 0.5), R), **kw):
     w, h = frame
     sketch = Sketch.from_profiles([Profile(rect_loop(0, 0, w, h), (Loop((hole,)),))], frame)
     return model_of((box((-1, -1, -T / 2), (1, 1, T / 2)), sketch), **kw)
+
+
+def pinched():
+    """Two cubes sharing only an edge: not a 2-manifold mesh, but a valid B-rep."""
+    return model_of((box((-1, -1, -1), (0, 0, 1)), Sketch(full_raster())),
+                    (box((0, 0, -1), (1, 1, 1)), Sketch(full_raster())))
 
 
 def faces(shape) -> list[str]:
@@ -180,9 +187,7 @@ def test_a_transform_that_is_not_a_similarity_still_places_the_part():
 
 @needs_ocp
 def test_a_part_that_fails_the_mesh_check_has_no_step_file_and_says_why():
-    # two cubes sharing only an edge: a pinch no mesh tool accepts
-    model = model_of((box((-1, -1, -1), (0, 0, 1)), Sketch(full_raster())),
-                     (box((0, 0, -1), (1, 1, 1)), Sketch(full_raster())))
+    model = pinched()
     checked = check_step(model)
     assert not checked.valid and checked.data is None and checked.reason == "non-manifold edges"
     assert brep_valid(model) is True  # the peers' check takes it: OCCT's solids may share an edge
@@ -205,9 +210,7 @@ def test_recad_mesh_writes_step_files_and_counts_the_invalid(tmp_path, capsys):
 
     src = tmp_path / "in"
     recad_json.save(plate(id="plate", normalization=Normalization(2.0)), src / "plate.recad.json")
-    recad_json.save(model_of((box((-1, -1, -1), (0, 0, 1)), Sketch(full_raster())),
-                             (box((0, 0, -1), (1, 1, 1)), Sketch(full_raster())), id="pinched"),
-                    src / "pinched.recad.json")
+    recad_json.save(replace(pinched(), id="pinched"), src / "pinched.recad.json")
     assert main(["mesh", str(src), "--out", str(tmp_path / "out"), "--format", "step", "--denormalize"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert (summary["format"], summary["valid"], summary["invalid"]) == ("step", 1, {"non-manifold edges": 1})
@@ -226,6 +229,38 @@ def test_recad_mesh_step_without_ocp_is_one_error_naming_the_extra(tmp_path, mon
     rc = main(["mesh", str(tmp_path / "plate.recad.json"), "--out", str(tmp_path / "out"), "--format", "step"])
     assert rc != 0 and "pip install 'recad[step]'" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+# --- recad evaluate --------------------------------------------------------------------
+
+@needs_ocp
+def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
+    from recad_core.evaluate import models_set
+
+    parts = models_set("parts", [plate(), pinched()])
+    assert (parts.valid, parts.brep_valid, parts.valid_brep) == (1, 2, 100.0)
+
+
+@pytest.mark.slow
+@needs_ocp
+def test_the_evaluation_table_has_valid_b_rep_beside_valid():
+    from recad_core.evaluate import Protocol, evaluate, format_table, models_set
+
+    parts = models_set("parts", [plate(), pinched()])
+    result = evaluate([parts], [parts], Protocol(points=64, n_ref=4, runs=1))
+    row = result["tables"][0]["rows"][0]
+    assert (row["Valid"], row["Valid_brep"]) == (50.0, 100.0)
+    header, _, line = format_table(result).splitlines()[1:4]
+    cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in line.split("|")]))
+    assert (cells["Valid %"], cells["Valid (B-rep) %"]) == ("50.00", "100.00")
+
+
+def test_valid_b_rep_is_not_computed_without_ocp_and_the_table_says_why(monkeypatch):
+    from recad_core.evaluate import models_set
+
+    monkeypatch.setitem(sys.modules, "OCP.BRepAlgoAPI", None)
+    parts = models_set("parts", [plate()])
+    assert parts.valid_brep is None and "pip install 'recad[step]'" in parts.brep_note
 
 
 # --- real parts ------------------------------------------------------------------------

@@ -177,7 +177,7 @@ def format_bench_generate(result: dict) -> str:
 # --- the samplers -----------------------------------------------------------------------
 
 #: The samplers and step counts `recad bench samplers` compares, and the quality bar: a
-#: faster setting must match PNDM at 25 steps within that setting's run-to-run spread.
+#: faster setting must match PNDM at 25 steps within PNDM-25's run-to-run spread.
 BENCH_SAMPLERS = (Sampler.PNDM, Sampler.DPMSOLVER, Sampler.DDIM)
 BENCH_SAMPLER_STEPS = (5, 10, 15, 25)
 BASELINE = (Sampler.PNDM, 25)
@@ -226,8 +226,10 @@ def bench_samplers(pipeline, reference, protocol, *, count: int = defaults.BENCH
             row, kept = _timed_draw(pipeline, count, seed + run, replace(sampling, sampler=sampler, steps=steps))
             per_run[sampler, steps].append(row)
             # the judge's checked parts, as evaluate.models_set would make them (no B-rep check)
-            sets.append(EvalSet(f"{sampler.value} {steps}", [c.mesh for _, c in kept], [m for m, _ in kept], count,
-                                [piece_count(c.solid.manifold) for _, c in kept], [len(m) for m, _ in kept]))
+            sets.append(EvalSet(name=f"{sampler.value} {steps}", meshes=[c.mesh for _, c in kept],
+                                models=[m for m, _ in kept], total=count,
+                                pieces=[piece_count(c.solid.manifold) for _, c in kept],
+                                extrusions=[len(m) for m, _ in kept]))
             say(f"run {run + 1}/{runs} {sampler.value} {steps} steps: {row['valid']} valid of {count}, "
                 f"{row['models_per_s']:.1f} models/s")
         if any(s.valid == 0 for s in sets):

@@ -111,13 +111,14 @@ class EvalSet:
         return 100 * sum(p == 1 for p in counts) / len(counts) if counts else None
 
 
-def models_set(name: str, models: Sequence[CADModel], total: int | None = None) -> EvalSet:
+def models_set(name: str, models: Sequence[CADModel], total: int | None = None, *, brep: bool = False) -> EvalSet:
     """Each model checked by `validity.check_part` (built, exported to STL, read back as a
     closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
-    the way HNC-CAD samples its exported files. With OCP, every model's B-rep is checked too
-    (`step.brep_valid`), whatever its mesh check says."""
+    the way HNC-CAD samples its exported files. With `brep` (and OCP), every model's B-rep
+    is checked too (`step.brep_valid`), whatever its mesh check says: the evaluated sets ask
+    for it, the references (thousands of parts, whose B-rep nobody reports) do not."""
     meshes, pieces, extrusions = [], [], []
-    no_brep = ocp_problem()
+    no_brep = ocp_problem() if brep else "not asked for"
     breps = None if no_brep else 0
     for model in models:
         checked = check_part(model)
@@ -138,7 +139,7 @@ def _run_total(summary: Path) -> int:
     return data["total"]
 
 
-def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
+def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False) -> EvalSet:
     """A folder of `*.recad.json` models (built the way the core builds them) or, when it has
     none, of mesh files (valid when they read back as closed manifolds). A folder written by
     `recad generate` counts Valid against its summary's total: the raw outputs, invalid ones
@@ -150,7 +151,7 @@ def load_set(folder: str | Path, name: str | None = None) -> EvalSet:
         models = [m for _, m in load_models(paths) if isinstance(m, CADModel)]
         summary = folder / "summary.json"
         total = _run_total(summary) if summary.is_file() else len(paths)
-        return models_set(name, models, total)
+        return models_set(name, models, total, brep=brep)
     files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in FORMATS)
     meshes = []
     for path in files:

@@ -237,7 +237,7 @@ def test_recad_mesh_step_without_ocp_is_one_error_naming_the_extra(tmp_path, mon
 def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
     from recad_core.evaluate import models_set
 
-    parts = models_set("parts", [plate(), pinched()])
+    parts = models_set("parts", [plate(), pinched()], brep=True)
     assert (parts.valid, parts.brep_valid, parts.valid_brep) == (1, 2, 100.0)
 
 
@@ -246,7 +246,7 @@ def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
 def test_the_evaluation_table_has_valid_b_rep_beside_valid():
     from recad_core.evaluate import Protocol, evaluate, format_table, models_set
 
-    parts = models_set("parts", [plate(), pinched()])
+    parts = models_set("parts", [plate(), pinched()], brep=True)
     result = evaluate([parts], [parts], Protocol(points=64, n_ref=4, runs=1))
     row = result["tables"][0]["rows"][0]
     assert (row["Valid"], row["Valid_brep"]) == (50.0, 100.0)
@@ -259,7 +259,7 @@ def test_valid_b_rep_is_not_computed_without_ocp_and_the_table_says_why(monkeypa
     from recad_core.evaluate import models_set
 
     monkeypatch.setitem(sys.modules, "OCP.BRepAlgoAPI", None)
-    parts = models_set("parts", [plate()])
+    parts = models_set("parts", [plate()], brep=True)
     assert parts.valid_brep is None and "pip install 'recad[step]'" in parts.brep_note
 
 

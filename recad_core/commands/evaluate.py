@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     for option, folder in [("reference", f) for _, f in args.reference] + [("train", args.train)]:
         if folder and not Path(folder).is_dir():
             raise UsageError(f"--{option} {folder}: no such directory")
-    methods = [ev.load_set(folder, name) for name, folder in args.generated or []]
+    methods = [ev.load_set(folder, name, brep=True) for name, folder in args.generated or []]
     if args.generate:
         from ..batch.generate import run_generate
 
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         run_generate(load_pipeline(args), out, count=args.generate, seed=args.seed, fmt="json",
                      sampling=sampling_of(args), progress=False)
         allowed = ", pieces allowed" if args.allow_pieces else ""
-        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps{allowed})"))
+        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps{allowed})", brep=True))
     references = [ev.load_set(folder, name) for name, folder in args.reference]
     empty = [r.name for r in references if r.valid == 0]
     if empty:
@@ -103,9 +103,10 @@ def run(args: argparse.Namespace) -> int:
     train, train_keys = ev.train_keys_of(args.train) if args.train else ([], None)
     if args.baselines:
         count = methods[0].total  # as many as the first evaluated set had outputs
-        methods.append(ev.models_set("resample training set (ceiling)", ev.resample_baseline(train, count, args.seed)))
+        methods.append(ev.models_set("resample training set (ceiling)", ev.resample_baseline(train, count, args.seed),
+                                     brep=True))
         methods.append(ev.models_set("random boxes + training sketches (floor)",
-                                     ev.random_boxes_baseline(train, count, args.seed)))
+                                     ev.random_boxes_baseline(train, count, args.seed), brep=True))
     empty = [m.name for m in methods if m.valid == 0]
     if empty:
         raise UsageError(f"no valid models or meshes in: {', '.join(empty)}")

@@ -92,6 +92,7 @@ class EvalSet:
     extrusions: list[int] | None = None
     brep_valid: int | None = None
     brep_note: str = ""
+    brep_checked: int | None = None
 
     @property
     def valid(self) -> int:
@@ -99,8 +100,13 @@ class EvalSet:
 
     @property
     def valid_brep(self) -> float | None:
-        """Percent of the raw outputs whose STEP solid passes BRepCheck_Analyzer."""
-        return None if self.brep_valid is None else 100 * self.brep_valid / self.total
+        """Percent of the raw outputs whose STEP solid passes BRepCheck_Analyzer; when only the
+        first `brep_checked` models were checked, their pass rate times the models' share of
+        the raw outputs."""
+        if self.brep_valid is None:
+            return None
+        checked = len(self.models) if self.brep_checked is None else self.brep_checked
+        return 100 * self.brep_valid / checked * len(self.models) / self.total if checked else 0.0
 
     def one_piece(self, multi: bool = False) -> float | None:
         """Percent of the valid parts (of more than one extrusion, with `multi`) that are one
@@ -111,12 +117,14 @@ class EvalSet:
         return 100 * sum(p == 1 for p in counts) / len(counts) if counts else None
 
 
-def models_set(name: str, models: Sequence[CADModel], total: int | None = None, *, brep: bool = False) -> EvalSet:
+def models_set(name: str, models: Sequence[CADModel], total: int | None = None, *, brep: bool = False,
+               brep_limit: int | None = None) -> EvalSet:
     """Each model checked by `validity.check_part` (built, exported to STL, read back as a
     closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
     the way HNC-CAD samples its exported files. With `brep` (and OCP), every model's B-rep
     is checked too (`step.brep_valid`), whatever its mesh check says: the evaluated sets ask
-    for it, the references (thousands of parts, whose B-rep nobody reports) do not."""
+    for it, the references (thousands of parts, whose B-rep nobody reports) do not. With
+    `brep_limit`, only the first that many models are B-rep checked (about 0.1 s a part)."""
     meshes, pieces, extrusions = [], [], []
     no_brep = ocp_problem() if brep else "not asked for"
     breps = None if no_brep else 0
@@ -126,10 +134,11 @@ def models_set(name: str, models: Sequence[CADModel], total: int | None = None, 
             meshes.append(checked.mesh)
             pieces.append(piece_count(checked.solid.manifold))
             extrusions.append(len(model))
-        if breps is not None:
-            breps += brep_valid(model)
+    checked = len(models) if brep_limit is None else min(brep_limit, len(models))
+    if breps is not None:
+        breps = sum(brep_valid(model) for model in models[:checked])
     return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions,
-                   breps, f"not computed: {no_brep}" if no_brep else "")
+                   breps, f"not computed: {no_brep}" if no_brep else "", checked if breps is not None else None)
 
 
 def _run_total(summary: Path) -> int:
@@ -139,7 +148,8 @@ def _run_total(summary: Path) -> int:
     return data["total"]
 
 
-def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False) -> EvalSet:
+def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False,
+             brep_limit: int | None = None) -> EvalSet:
     """A folder of `*.recad.json` models (built the way the core builds them) or, when it has
     none, of mesh files (valid when they read back as closed manifolds). A folder written by
     `recad generate` counts Valid against its summary's total: the raw outputs, invalid ones
@@ -151,7 +161,7 @@ def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False)
         models = [m for _, m in load_models(paths) if isinstance(m, CADModel)]
         summary = folder / "summary.json"
         total = _run_total(summary) if summary.is_file() else len(paths)
-        return models_set(name, models, total, brep=brep)
+        return models_set(name, models, total, brep=brep, brep_limit=brep_limit)
     files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in FORMATS)
     meshes = []
     for path in files:
@@ -400,6 +410,7 @@ def _subset(rng: np.random.Generator, n: int, limit: int | None) -> np.ndarray:
 def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
     row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
            "Valid_brep": method.valid_brep, "Valid_brep_note": method.brep_note,
+           "Valid_brep_checked": method.brep_checked,
            "OnePiece": method.one_piece(), "OnePiece_multi": method.one_piece(multi=True),
            "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
     for metric in ("COV", "MMD", "JSD"):

@@ -1,30 +1,41 @@
 #!/usr/bin/env bash
-# Reproduces the README's Results section on the bundled model: the held-out reference set,
-# 10,000 models in each sketch mode, the Table-1-style evaluation (with the two baselines,
-# against the held-out synthetic parts and, when ../shared has them, the real DeepCAD
-# samples), every benchmark, and the gallery picture. Outputs go under out/results/.
-# Every step that already has its output is kept (generation resumes), so a rerun only
-# redoes what is missing.
+# Reproduces docs/results.md: both bundled models, each in both sketch modes, against all of
+# the held-out Fusion 360 test parts (the main reference) and the DeepCAD samples, with the
+# resample and random-boxes baselines built from the Fusion 360 train split; then the sampler
+# comparison on the validation split, the box layouts and every benchmark.
+#   FUSION360=DIR bash scripts/results.sh     # where the Fusion 360 Gallery parts are
+# Outputs go under out/results/. Every step that already has its output is kept (generation
+# resumes), so a rerun only redoes what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup_venv.sh
 R=.venv/bin/recad
 OUT=out/results
+FUSION360=${FUSION360:-../shared/data/fusion360_build123d}
+COUNT=${COUNT:-2000}   # generated parts per row: at least 3x the 633 test parts
 mkdir -p "$OUT"
-[ -d data/synth ] || "$R" data synth --count 20000 --seed 0 --out data/synth --workers 2   # the training set
-[ -d data/reference ] || "$R" data synth --count 2500 --seed 1 --out data/reference --workers 2
-refs=(--reference "synthetic held-out=data/reference")
+[ -f data/fusion360/import_report.json ] || "$R" data import-fusion360 "$FUSION360" --out data/fusion360 --workers 2
+refs=(--reference "Fusion 360 test=data/fusion360/test")
 if [ -d ../shared/data/deepcad_samples ]; then
     [ -d data/deepcad ] || "$R" data import-deepcad ../shared/data/deepcad_samples --out data/deepcad
     refs+=(--reference "DeepCAD samples=data/deepcad")
 fi
-"$R" generate --count 10000 --seed 0 --steps 10 --format json --out "$OUT/recad" --resume
-"$R" generate --count 10000 --seed 0 --steps 10 --mode contour --format json --out "$OUT/recad-contour" --resume
-"$R" evaluate --generated "RECAD retrieval=$OUT/recad" --generated "RECAD contour=$OUT/recad-contour" \
-    "${refs[@]}" --train data/synth --baselines --json "$OUT/table.json" | tee "$OUT/table.txt"
-"$R" evaluate --generated "RECAD retrieval=$OUT/recad" --reference "synthetic held-out=data/reference" \
-    --n-gen 1000 --n-ref 500 --runs 1 --exact --json "$OUT/agreement-exact.json"
-"$R" evaluate --generated "RECAD retrieval=$OUT/recad" --reference "synthetic held-out=data/reference" \
-    --n-gen 1000 --n-ref 500 --runs 1 --json "$OUT/agreement-default.json"
+rows=()
+for model in fusion360 procedural; do
+    for mode in retrieval contour; do
+        "$R" generate --model "$model" --mode "$mode" --count "$COUNT" --seed 0 --format json \
+            --out "$OUT/$model-$mode" --resume
+        rows+=(--generated "$model, $mode=$OUT/$model-$mode")
+    done
+done
+# the one-piece share without the rule
+"$R" generate --model fusion360 --allow-pieces --count "$COUNT" --seed 0 --format json --out "$OUT/fusion360-pieces" --resume
+rows+=(--generated "fusion360, retrieval, --allow-pieces=$OUT/fusion360-pieces")
+"$R" evaluate "${rows[@]}" "${refs[@]}" --train data/fusion360/train --baselines \
+    --json "$OUT/table.json" | tee "$OUT/table.txt"
+"$R" bench samplers --model fusion360 --reference data/fusion360/val --json "$OUT/samplers.json" | tee "$OUT/samplers.txt"
+for layout in table chair shelf; do
+    "$R" generate --boxes "examples/${layout}_boxes.json" --count 16 --seed 0 --format json --out "$OUT/$layout" --resume
+done
 "$R" bench all --json "$OUT/bench.json" | tee "$OUT/bench.txt"
-"$R" preview "$OUT/recad" --out docs/results-gallery.png --count 24 --columns 12 --size 128 --seed 1
+"$R" preview "$OUT/fusion360-retrieval" --out docs/results-gallery.png --count 24 --columns 12 --size 128 --seed 1

@@ -10,6 +10,8 @@ import pytest
 import torch
 import trimesh
 
+from recad_core import defaults
+from recad_core.brep import ocp_problem
 from recad_core.cli import main
 from recad_core.dedup import model_key
 from recad_core.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
@@ -219,11 +221,13 @@ def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, on
         save(m, ref / f"{i}.recad.json")
     gen, out = tmp_path / "gen", tmp_path / "eval.json"
     code = main(["evaluate", "--generate", "4", "--steps", "1", "--generate-out", str(gen), "--reference", str(ref),
-                 "--points", "100", "--runs", "1", "--json", str(out)])
+                 "--points", "100", "--runs", "1", "--brep-limit", "2", "--json", str(out)])
     assert code == 0
     summary = json.loads((gen / "summary.json").read_text())
     row = json.loads(out.read_text())["tables"][0]["rows"][0]
-    assert row["method"] == "RECAD (retrieval, 1 steps)" and row["models"] == 4
+    assert row["method"] == f"RECAD {defaults.MODEL} (retrieval, 1 steps)" and row["models"] == 4
+    # the B-rep check looked at the first two models only (when OCP is there to look)
+    assert row["Valid_brep_checked"] == (None if ocp_problem() else 2)
     assert row["Valid"] == pytest.approx(100 * summary["valid"] / 4)
 
 

@@ -61,6 +61,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                    help="add the resample-training-set and random-boxes rows (needs --train)")
     p.add_argument("--seed", type=int, default=defaults.SEED, metavar="S",
                    help=f"subsets, samples, baselines, --generate ({defaults.SEED})")
+    p.add_argument("--brep-limit", type=positive_int, metavar="K",
+                   help="Valid (B-rep): check the STEP B-rep of only the first K models of each evaluated set "
+                        "(about 0.1 s a part; default all)")
     add_protocol_options(p)
     add_sampling_options(p, prefix="--generate: ")
     add_model_options(p)
@@ -87,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     for option, folder in [("reference", f) for _, f in args.reference] + [("train", args.train)]:
         if folder and not Path(folder).is_dir():
             raise UsageError(f"--{option} {folder}: no such directory")
-    methods = [ev.load_set(folder, name, brep=True) for name, folder in args.generated or []]
+    methods = [ev.load_set(folder, name, brep=True, brep_limit=args.brep_limit) for name, folder in args.generated or []]
     if args.generate:
         from ..batch.generate import run_generate
 
@@ -95,7 +98,9 @@ def run(args: argparse.Namespace) -> int:
         run_generate(load_pipeline(args), out, count=args.generate, seed=args.seed, fmt="json",
                      sampling=sampling_of(args), progress=False)
         allowed = ", pieces allowed" if args.allow_pieces else ""
-        methods.append(ev.load_set(out, f"RECAD ({args.mode}, {args.steps} steps{allowed})", brep=True))
+        model = args.weights or args.model or defaults.MODEL
+        methods.append(ev.load_set(out, f"RECAD {model} ({args.mode}, {args.steps} steps{allowed})", brep=True,
+                                   brep_limit=args.brep_limit))
     references = [ev.load_set(folder, name) for name, folder in args.reference]
     empty = [r.name for r in references if r.valid == 0]
     if empty:
@@ -104,9 +109,10 @@ def run(args: argparse.Namespace) -> int:
     if args.baselines:
         count = methods[0].total  # as many as the first evaluated set had outputs
         methods.append(ev.models_set("resample training set (ceiling)", ev.resample_baseline(train, count, args.seed),
-                                     brep=True))
+                                     brep=True, brep_limit=args.brep_limit))
         methods.append(ev.models_set("random boxes + training sketches (floor)",
-                                     ev.random_boxes_baseline(train, count, args.seed), brep=True))
+                                     ev.random_boxes_baseline(train, count, args.seed), brep=True,
+                                     brep_limit=args.brep_limit))
     empty = [m.name for m in methods if m.valid == 0]
     if empty:
         raise UsageError(f"no valid models or meshes in: {', '.join(empty)}")

@@ -47,7 +47,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
     device: EnumProperty(name="Device", items=DEVICES, default=defaults.DEVICE.upper(),
                          description="Where the model runs")
     steps: IntProperty(name="Sampling steps", default=defaults.STEPS, min=2, max=1000,
-                       description="PNDM steps per stage: fewer is faster, more is closer to the trained model")
+                       description="Sampling steps per stage: fewer is faster, more is closer to the trained model")
     sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default=defaults.MODE.upper(),
                               description="Where a generated sketch's curves come from")
     weights_path: StringProperty(name="Weights", subtype="DIR_PATH", default="",

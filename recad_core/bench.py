@@ -287,7 +287,7 @@ def bench_evaluate(protocol, *, count: int = defaults.BENCH_EVALUATE_COUNT, seed
     """Seconds of the evaluation protocol on procedural parts (`count` 'generated' ones of
     seed+2 against `protocol.n_ref` references of seed+1), so it runs with no data: building
     the meshes, then per run the sampling, the distance fields and estimates, and the exact pairs."""
-    from .evaluate import EvalSet, evaluate
+    from .evaluate import evaluate, models_set
 
     clock = time.perf_counter()
     generated = models_set("generated", synthetic_models(count, seed + 2))

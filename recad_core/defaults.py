@@ -4,7 +4,9 @@ keyword defaults all read them from here, so a default is changed once."""
 from __future__ import annotations
 
 # --- sampling (recad generate / interpolate / evaluate --generate, Blender preferences) ------
-STEPS = 25
+#: PNDM at 10 steps matched PNDM at 25 within its run-to-run spread on the Fusion 360
+#: validation split, at twice the speed (`recad bench samplers`, docs/benchmarks.md#samplers).
+STEPS = 10
 SAMPLER = "pndm"
 MODE = "retrieval"
 BATCH_SIZE = 256

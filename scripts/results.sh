@@ -12,7 +12,9 @@ bash scripts/setup_venv.sh
 R=.venv/bin/recad
 OUT=out/results
 FUSION360=${FUSION360:-../shared/data/fusion360_build123d}
-COUNT=${COUNT:-2000}   # generated parts per row: at least 3x the 633 test parts
+COUNT=${COUNT:-1900}   # generated parts per row: at least 3x the 633 test parts
+STEPS=${STEPS:-10}     # PNDM steps of the table's rows (the sampler table compares them)
+BREP=${BREP:-500}      # Valid (B-rep) from the first BREP parts of each row (about 0.1 s a part)
 mkdir -p "$OUT"
 [ -f data/fusion360/import_report.json ] || "$R" data import-fusion360 "$FUSION360" --out data/fusion360 --workers 2
 refs=(--reference "Fusion 360 test=data/fusion360/test")
@@ -23,19 +25,21 @@ fi
 rows=()
 for model in fusion360 procedural; do
     for mode in retrieval contour; do
-        "$R" generate --model "$model" --mode "$mode" --count "$COUNT" --seed 0 --format json \
-            --out "$OUT/$model-$mode" --resume
+        "$R" generate --model "$model" --mode "$mode" --count "$COUNT" --seed 0 --steps "$STEPS" \
+            --format json --out "$OUT/$model-$mode" --resume
         rows+=(--generated "$model, $mode=$OUT/$model-$mode")
     done
 done
 # the one-piece share without the rule
-"$R" generate --model fusion360 --allow-pieces --count "$COUNT" --seed 0 --format json --out "$OUT/fusion360-pieces" --resume
+"$R" generate --model fusion360 --allow-pieces --count "$COUNT" --seed 0 --steps "$STEPS" --format json \
+    --out "$OUT/fusion360-pieces" --resume
 rows+=(--generated "fusion360, retrieval, --allow-pieces=$OUT/fusion360-pieces")
 "$R" evaluate "${rows[@]}" "${refs[@]}" --train data/fusion360/train --baselines \
-    --json "$OUT/table.json" | tee "$OUT/table.txt"
-"$R" bench samplers --model fusion360 --reference data/fusion360/val --json "$OUT/samplers.json" | tee "$OUT/samplers.txt"
+    --brep-limit "$BREP" --json "$OUT/table.json" | tee "$OUT/table.txt"
+"$R" bench samplers --model fusion360 --reference data/fusion360/val --count 128 --runs 2 \
+    --json "$OUT/samplers.json" --markdown "$OUT/samplers.md" | tee "$OUT/samplers.txt"
 for layout in table chair shelf; do
-    "$R" generate --boxes "examples/${layout}_boxes.json" --count 16 --seed 0 --format json --out "$OUT/$layout" --resume
+    "$R" generate --model fusion360 --boxes "examples/${layout}_boxes.json" --count 16 --seed 0 --format json --out "$OUT/$layout" --resume
 done
 "$R" bench all --json "$OUT/bench.json" | tee "$OUT/bench.txt"
 "$R" preview "$OUT/fusion360-retrieval" --out docs/results-gallery.png --count 24 --columns 12 --size 128 --seed 1

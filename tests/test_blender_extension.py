@@ -30,7 +30,7 @@ def test_installing_the_zip_enables_it_and_registers_every_operator(blender):
     for name in OPERATORS:
         assert hasattr(bpy.ops.recad, name), name
     assert hasattr(bpy.types, "VIEW3D_PT_recad")
-    assert bpy.context.preferences.addons[PKG].preferences.steps == 25
+    assert bpy.context.preferences.addons[PKG].preferences.steps == sys.modules[f"{PKG}.recad_core.defaults"].STEPS
     obj = bpy.data.objects.new("plain", None)
     assert obj.recad.role == "NONE"
 

@@ -216,7 +216,7 @@ def error_paths(tmp_path: Path, dataset: Path) -> dict[str, Path]:
     (["mesh", "{missing}", "--out", "{out}", "--format", "stl"], "no such file"),
     (["mesh", "{empty}", "--out", "{out}", "--format", "stl"], "no *.recad.json files"),
     (["mesh", "{model}", "--out", "{file}", "--format", "stl"], "not a directory"),
-    (["mesh", "{model}", "--out", "{out}", "--format", "step"], "invalid choice: 'step'"),
+    (["mesh", "{model}", "--out", "{out}", "--format", "dwg"], "invalid choice: 'dwg'"),
     (["mesh", "{model}", "--format", "stl"], "required: --out"),
     (["data", "stats", "{missing}"], "no such file"),
     (["data", "stats", "{empty}"], "no *.recad.json files"),

@@ -19,11 +19,11 @@ MAX_CANDIDATES = 8
 ALLOW_PIECES = False
 
 # --- the bundled model (recad generate --model, the Blender Model preference; recad_core/bundled.py) ---
-MODEL = "procedural"
+MODEL = "fusion360"
 #: Why MODEL is the default, said in `recad generate --help`, `recad models`, the README and
 #: the Blender preference: one sentence.
-MODEL_REASON = ("procedural is the only bundled model trained so far; the default will be whichever "
-                "bundled model measures better on the held-out Fusion 360 test parts")
+MODEL_REASON = ("it measures better than procedural against the held-out Fusion 360 test parts "
+                "(docs/results.md)")
 
 # --- output ----------------------------------------------------------------------------------
 MESH_FORMAT = "stl"

@@ -54,18 +54,19 @@ def test_the_model_preference_offers_the_bundled_models_with_their_terms_and_a_c
     for name in ("procedural", "fusion360"):
         (root / name).symlink_to(bundled.WEIGHTS / "procedural", target_is_directory=True)
     monkeypatch.setattr(bundled, "WEIGHTS", root)
+    other = next(name for name in bundled.NAMES if name != defaults.MODEL)
     loader.forget()
     try:
         first = loader.pipeline(preferences.settings(bpy.context))
         assert loader.pipeline(preferences.settings(bpy.context)) is first
-        prefs.model = "fusion360"
-        assert preferences.settings(bpy.context).model == "fusion360"
+        prefs.model = other
+        assert preferences.settings(bpy.context).model == other
         assert loader.pipeline(preferences.settings(bpy.context)) is not first
-        (root / "fusion360").unlink()
-        (root / "fusion360").mkdir()
+        (root / other).unlink()
+        (root / other).mkdir()
         loader.forget()
         with pytest.raises(sys.modules[f"{PKG}.recad_core.errors"].RecadFileError,
-                           match="'fusion360' is not installed"):
+                           match=f"'{other}' is not installed"):
             loader.pipeline(preferences.settings(bpy.context))
     finally:
         prefs.model = defaults.MODEL

@@ -145,9 +145,11 @@ def test_the_listing_shows_each_model_installed_or_not_with_its_licence(capsys, 
     rc, out, _ = run(capsys, "models")
     assert rc == 0
     lines = out.splitlines()
-    assert lines[0] == f"procedural (default): installed in {weights_root / 'procedural'}"
-    assert f"fusion360: not installed in {weights_root / 'fusion360'}" in lines
-    fusion = lines[lines.index(f"fusion360: not installed in {weights_root / 'fusion360'}"):]
+    marks = {name: " (default)" if name == defaults.MODEL else "" for name in ("procedural", "fusion360")}
+    assert lines[0] == f"procedural{marks['procedural']}: installed in {weights_root / 'procedural'}"
+    absent = f"fusion360{marks['fusion360']}: not installed in {weights_root / 'fusion360'}"
+    assert absent in lines
+    fusion = lines[lines.index(absent):]
     assert fusion[2] == f"  licence: {(weights_root / 'fusion360' / 'NOTICE').read_text().splitlines()[0]}"
     assert fusion[3].startswith("  to install: ")
     assert lines[-1] == f"default {defaults.MODEL}: {defaults.MODEL_REASON}"

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .boxes import ExtrusionBox
-from .curves import Arc, Circle, Line, Loop, Profile
+from .curves import Loop, Profile
 from .encoding import DIRECTIONS, box_coords, guidance_vector
 from .model import CADModel, Extrusion
 from .sketch import Sketch
@@ -68,15 +68,7 @@ def _mirror_loop(loop: Loop, axis: int, extent: float) -> Loop:
         q[axis] = extent - q[axis]
         return tuple(q)
 
-    out = []
-    for c in loop.curves:
-        if isinstance(c, Line):
-            out.append(Line(f(c.start), f(c.end)))
-        elif isinstance(c, Arc):
-            out.append(Arc(f(c.start), f(c.mid), f(c.end)))
-        else:
-            out.append(Circle(f(c.center), c.radius))
-    return Loop(tuple(out))
+    return loop.mapped(f)
 
 
 def flip_sketch(sketch: Sketch, code: int) -> Sketch:

@@ -7,6 +7,8 @@ quarter-turn of a circle or arc, so a polygon's bounding box equals the curve's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import math
 from dataclasses import dataclass
 from typing import Union
@@ -218,10 +220,11 @@ class Loop:
         if not math.isclose(scale[0], scale[1], rel_tol=1e-12):
             raise ValidationError("vector loops only take uniform scales (arcs stay circular)")
         s, (ox, oy) = scale[0], offset
+        return self.mapped(lambda p: (p[0] * s + ox, p[1] * s + oy), abs(s))
 
-        def f(p: Point) -> Point:
-            return (p[0] * s + ox, p[1] * s + oy)
-
+    def mapped(self, f: Callable[[Point], Point], radius_scale: float = 1.0) -> "Loop":
+        """The loop under a similarity `f` (a map that keeps circles circles, such as a mirror)
+        whose scale is `radius_scale`: lines and three-point arcs through their mapped points."""
         out = []
         for c in self.curves:
             if isinstance(c, Line):
@@ -229,7 +232,7 @@ class Loop:
             elif isinstance(c, Arc):
                 out.append(Arc(f(c.start), f(c.mid), f(c.end)))
             else:
-                out.append(Circle(f(c.center), c.radius * abs(s)))
+                out.append(Circle(f(c.center), c.radius * radius_scale))
         return Loop(tuple(out))
 
 

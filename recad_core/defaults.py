@@ -66,6 +66,8 @@ TRAIN_STEPS = {"vae": 1200, "boxes": 4000, "sketches": 2000}
 TRAIN_BATCH = {"vae": 64, "boxes": 256, "sketches": 64}
 TRAIN_LR = 5e-4  # AdamW, the paper's
 TRAIN_KL_WEIGHT = 1e-6
+#: New sketch denoisers see where the other boxes meet their face (models/contact_maps.py).
+TRAIN_CONTACT_MAPS = True
 N_MAX = 6
 CHECKPOINT_EVERY = 500
 RETRIEVAL_MAX_ENTRIES = 8192

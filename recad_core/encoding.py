@@ -20,6 +20,9 @@ OPS = (Op.UNION, Op.SUBTRACT)
 #: Width of E_c, E_g and E = E_c || E_g.
 COORDS, GUIDES = 6, 5
 BOX_DIMS = COORDS + GUIDES
+#: Two sampled slots with the same direction and op whose corners differ by less than this
+#: (normalized units, the model spans 2) are one extrusion and its padding copy.
+DUPLICATE_TOLERANCE = 0.05
 
 
 def guidance_vector(direction: Direction, op: Op) -> np.ndarray:

@@ -53,9 +53,6 @@ COMPONENTS = {"vae": "vae", "box_denoiser": "box_denoiser", "sketch_denoiser": "
               "scheduler": "scheduler", "retrieval": "retrieval"}
 #: The stages generate() times, in order (RecadPipeline.timings keys).
 STAGES = ("boxes", "sketches", "decode")
-#: Two sampled slots with the same direction and op whose corners differ by less than this
-#: (normalized units, the model spans 2) are one extrusion and its padding copy.
-DUPLICATE_TOLERANCE = 0.05
 #: A sampled box thinner than this along any axis is degenerate and dropped.
 MIN_BOX_SIZE = 0.01
 
@@ -405,7 +402,7 @@ class RecadPipeline:
                     break
         kept = enc.collapse_duplicates(np.array([coords[s] for s, _ in chosen]).reshape(-1, enc.COORDS),
                                        np.array([guide[s] for s, _ in chosen]).reshape(-1, enc.GUIDES),
-                                       DUPLICATE_TOLERANCE)
+                                       enc.DUPLICATE_TOLERANCE)
         new = [chosen[k] for k in kept]
         new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
         extrusions += [extrusion for _, extrusion in new]

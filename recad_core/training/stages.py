@@ -138,7 +138,8 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = de
         return ddpm_loss(denoise, latents[batch["raster"]], scheduler, generator), {}
 
     summary = train(RunConfig("sketches", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
-                    lambda: SketchDenoiser(latent_scale=latent_scale, **(network or {})), loss_fn,
+                    lambda: SketchDenoiser(**{"latent_scale": latent_scale, "contact_maps": defaults.TRAIN_CONTACT_MAPS,
+                                              **(network or {})}), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / SKETCH_DIR))
     _finish(out, scheduler)
     return {**summary, **data.counts(), "latent_scale": latent_scale, "model": str(out / SKETCH_DIR)}

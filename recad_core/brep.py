@@ -27,7 +27,7 @@ from .contours import extract_cross_section, polygon_profiles
 from .curves import Arc, Circle, Line, Loop, Profile
 from .errors import RecadError
 from .model import CADModel, Extrusion
-from .solid import MIN_VOLUME, LoopSource, _from_profiles, extrusion_prism, face_section
+from .solid import MIN_VOLUME, LoopSource, _from_profiles, face_section
 
 #: How to get OCP, as every message about it says.
 INSTALL_HINT = "pip install 'recad[step]'"
@@ -63,9 +63,8 @@ def require_ocp() -> None:
 @dataclass(frozen=True, eq=False)
 class Brep:
     """A built model as an OCC shape when it builds, else a short reason and where.
-    `polygon_gap` is how far the mesh builder's prisms are from these (the sum over the
-    extrusions of |exact prism volume - polygonized prism volume|, normalized units): how
-    much the two solids may differ because the mesh polygonizes arcs and circles."""
+    `polygon_gap` (normalized units) is how much the mesh builder's solid may differ from
+    this one because it polygonizes arcs and circles (`polygon_gap`)."""
 
     shape: Any = None
     reason: str | None = None
@@ -155,6 +154,7 @@ def _edge(face: _Face, curve, start, end):
     """One curve of a loop from `start` to `end` (frame points) as a topological edge."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
     from OCP.GC import GC_MakeArcOfCircle, GC_MakeArcOfEllipse, GC_MakeSegment
+    from OCP.TopoDS import TopoDS
 
     p0, p1 = face.point(start), face.point(end)
     if isinstance(curve, Line):
@@ -163,9 +163,14 @@ def _edge(face: _Face, curve, start, end):
         return BRepBuilderAPI_MakeEdge(GC_MakeArcOfCircle(p0, face.point(curve.mid), p1).Value()).Edge()
     centre, radius = curve.circle()
     _, sweep = curve.sweep()
-    # the map keeps orientation (both scales positive): a counter-clockwise arc stays so
-    arc = GC_MakeArcOfEllipse(_circle_curve(face, centre, radius), p0, p1, sweep > 0).Value()
-    return BRepBuilderAPI_MakeEdge(arc).Edge()
+    # The map keeps orientation (both scales positive): a counter-clockwise arc stays so. A
+    # clockwise one is the counter-clockwise arc from its end to its start, reversed:
+    # GC_MakeArcOfEllipse's Sense=False gives the complementary arc, running end to start.
+    ellipse = _circle_curve(face, centre, radius)
+    if sweep > 0:
+        return BRepBuilderAPI_MakeEdge(GC_MakeArcOfEllipse(ellipse, p0, p1, True).Value()).Edge()
+    edge = BRepBuilderAPI_MakeEdge(GC_MakeArcOfEllipse(ellipse, p1, p0, True).Value()).Edge()
+    return TopoDS.Edge_s(edge.Reversed())
 
 
 def _wire(face: _Face, loop: Loop, outer: bool):
@@ -221,6 +226,35 @@ def _prism(face: _Face, box: ExtrusionBox, profile: Profile):
     return BRepPrimAPI_MakePrism(maker.Face(), gp_Vec(*map(float, face.frame[:, 2] * (h1 - h0)))).Shape()
 
 
+def _sliver(curve) -> float:
+    """Area (frame units) between an arc or a circle and its polygon (`points`), whose
+    vertices lie on the curve: the sector less the fan of triangles from the centre."""
+    if isinstance(curve, Line):
+        return 0.0
+    if isinstance(curve, Circle):
+        centre, radius, sweep, polygon = np.asarray(curve.center), curve.radius, 2 * np.pi, curve.points()
+    else:
+        (centre, radius), (_, sweep) = curve.circle(), curve.sweep()
+        polygon = np.vstack([curve.points(), [curve.end], [centre]])
+    return 0.5 * radius**2 * abs(sweep) - abs(_signed_area(polygon - centre))
+
+
+def polygon_gap(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> float:
+    """An upper bound on |exact - polygonized| volume of the extrusion's prism (normalized
+    units): the slivers between each arc or circle and its polygon, mapped onto the face
+    (areas scale by the map's determinant, a stretch included) and over the box's height.
+    Every point where the two regions differ lies in a sliver, whatever the loops' overlaps;
+    0 for a raster sketch, whose polygons are the mesh's own. Computed from the curves, not
+    from the B-rep, so that a B-rep that is wrong cannot excuse itself."""
+    sketch = ext.sketch
+    if not _from_profiles(sketch, LoopSource(source)):
+        return 0.0
+    face = _Face.of_frame(ext.box, sketch.frame)
+    h0, h1 = ext.box.height_range
+    slivers = sum(_sliver(c) for p in sketch.profiles for loop in p.loops() for c in loop.curves)
+    return slivers * float(np.prod(face.scale)) * (h1 - h0)
+
+
 def extrusion_prisms(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> list:
     """One prism per profile of the extrusion's sketch (vector profiles, or the polygons of
     its raster that the mesh builder uses); an empty list when the sketch is empty."""
@@ -270,7 +304,7 @@ def build_brep(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Brep:
         prisms = extrusion_prisms(ext, source)
         if not prisms:
             return Brep(None, "empty sketch", f"extrusion {i}")
-        gap += abs(sum(shape_volume(p) for p in prisms) - extrusion_prism(ext, source).volume())
+        gap += polygon_gap(ext, source)
         if result is None:
             result = prisms[0] if len(prisms) == 1 else _boolean(Op.UNION, prisms[:1], prisms[1:])
         else:

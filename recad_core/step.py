@@ -7,9 +7,10 @@ The two volumes differ because STEP keeps arcs and circles exact while the mesh 
 them (`curves.CHORD_TOLERANCE`, at least 8 segments a circle: a tiny circle's octagon has
 10% less area), and because the mesh builder closes and snaps its sections to a grid
 (`solid.GRID`). So they agree when the difference is within the polygonization's own share
-(`brep.Brep.polygon_gap`, each prism exact against polygonized) plus VOLUME_TOLERANCE of
-the volume; more means the two builders disagree on the part. Measured on the 296 DeepCAD
-samples and 1,000 generated parts (docs/benchmarks.md).
+(`brep.polygon_gap`, the slivers between each arc or circle and its polygon, computed from
+the curves and not from the B-rep) plus VOLUME_TOLERANCE of the volume; more means the two
+builders disagree on the part. Measured on the 296 DeepCAD samples and 1,000 generated
+parts (docs/benchmarks.md).
 
 Coordinates are written as they are (normalized, or the model's source units with
 `denormalize`) and STEP labels them millimetres, OCCT's default unit. The file's time

@@ -138,6 +138,47 @@ def test_a_frame_stretched_onto_its_face_turns_circles_into_ellipses():
     assert "Cylinder" not in faces(shape)  # an elliptic cylinder is a surface of extrusion
 
 
+def segment_area(radius: float, chord: float) -> float:
+    """Area between a circle's chord and the shorter arc over it."""
+    theta = 2 * math.asin(chord / (2 * radius))
+    return 0.5 * radius**2 * (theta - math.sin(theta))
+
+
+def reversed_loop(loop: Loop) -> Loop:
+    return Loop(tuple(c.reversed() for c in reversed(loop.curves)))
+
+
+@needs_ocp
+@pytest.mark.parametrize("clockwise", [False, True], ids=["counter-clockwise loop", "clockwise loop"])
+def test_arcs_of_either_sense_stay_the_arcs_through_their_points_in_a_stretched_frame(clockwise):
+    # a square with a bump (an arc of radius 0.5) on its right side and a notch (radius
+    # 0.925) in its top, both over chords of 0.6: walking the loop, one arc turns
+    # counter-clockwise and the other clockwise (GC_MakeArcOfEllipse's Sense=False gives
+    # the complementary arc, so a clockwise arc is made as its reverse)
+    loop = Loop((Line((0.2, 0.2), (0.8, 0.2)), Arc((0.8, 0.2), (0.9, 0.5), (0.8, 0.8)),
+                 Arc((0.8, 0.8), (0.5, 0.75), (0.2, 0.8)), Line((0.2, 0.8), (0.2, 0.2))))
+    assert [np.sign(c.sweep()[1]) for c in loop.curves if isinstance(c, Arc)] == [1, -1]
+    sketch = Sketch.from_profiles([Profile(reversed_loop(loop) if clockwise else loop)], (1.0, 1.0))
+    model = model_of((box((-1, -0.5, 0), (1, 0.5, 1)), sketch))  # the 1 x 1 frame on a 2 x 1 face
+    checked = check_step(model)
+    assert checked.valid, checked.detail
+    exact_area = 0.36 + segment_area(0.5, 0.6) - segment_area(0.925, 0.6)
+    assert checked.volume == pytest.approx(2 * exact_area, rel=1e-6)
+
+
+@needs_ocp
+def test_the_volume_allowance_is_the_slivers_between_arcs_and_their_polygons():
+    # the hole's polygon is inscribed in its circle: the mesh has that much more material
+    checked = check_step(plate())
+    gap = build_brep(plate()).polygon_gap
+    assert checked.solid_volume - checked.volume == pytest.approx(gap, abs=1e-5 * checked.volume)  # the rest: the grid
+    # lines are not polygonized, so they are allowed nothing, however their profiles overlap
+    overlapping = [Profile(rect_loop(0.1, 0.1, 0.6, 0.6)), Profile(rect_loop(0.4, 0.4, 0.9, 0.9))]
+    model = model_of((box(), Sketch.from_profiles(overlapping, (1.0, 1.0))))
+    assert build_brep(model).polygon_gap == 0.0
+    assert check_step(model).valid
+
+
 @needs_ocp
 def test_extrusions_keep_the_mesh_builders_frame_and_booleans():
     # z plate minus an x-directed hole through its middle, the same in both builders

@@ -37,6 +37,12 @@ STRETCH_TOLERANCE = 1e-9
 #: Curves whose ends come closer than this on the face (normalized units) are left out of a
 #: wire (OCCT's own confusion distance, Precision::Confusion()).
 MIN_EDGE = 1e-7
+#: Fuzzy value of every Boolean (normalized units, BRepAlgoAPI's SetFuzzyValue): faces closer
+#: than this count as touching. Without it, two prisms of one sketch on faces 5e-4 apart
+#: (their elliptic walls nearly tangent) fused to the first prism alone, silently; measured
+#: on that part: lost at 0, 1e-7 and 1e-6, right at 1e-5 (docs/step.md). Ten grid steps of
+#: the mesh builder (`solid.GRID`), 5e-6 of the model's size.
+BOOLEAN_FUZZY = 1e-5
 #: Relative precision of `shape_volume`'s integration.
 VOLUME_PRECISION = 1e-9
 
@@ -175,10 +181,16 @@ def _edge(face: _Face, curve, start, end):
 
 def _wire(face: _Face, loop: Loop, outer: bool):
     """The loop as a closed wire, counter-clockwise on the face when `outer`, else clockwise;
-    None when nothing of it is longer than MIN_EDGE."""
+    None when nothing of it is longer than MIN_EDGE, or when it encloses no area (thinner
+    than MIN_EDGE on average: a slit that runs out and back, which OCCT takes for a wire of
+    bad orientation and the mesh for nothing)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
     from OCP.TopoDS import TopoDS
 
+    polygon = np.array([face.uv(p) for p in loop.polygon()])
+    area = _signed_area(polygon)
+    if abs(area) < MIN_EDGE * float(np.linalg.norm(polygon - np.roll(polygon, 1, axis=0), axis=1).sum()):
+        return None
     wire = BRepBuilderAPI_MakeWire()
     if isinstance(loop.curves[0], Circle):
         circle = loop.curves[0]
@@ -196,8 +208,7 @@ def _wire(face: _Face, loop: Loop, outer: bool):
         if edges == 0 or not wire.IsDone():
             return None
     built = wire.Wire()
-    ccw = _signed_area(np.array([face.uv(p) for p in loop.polygon()])) > 0
-    return built if ccw == outer else TopoDS.Wire_s(built.Reversed())
+    return built if (area > 0) == outer else TopoDS.Wire_s(built.Reversed())
 
 
 def _signed_area(poly: np.ndarray) -> float:
@@ -280,6 +291,7 @@ def _boolean(op: Op, objects: list, tools: list):
             listed.Append(s)
         setter(listed)
     maker.SetRunParallel(False)
+    maker.SetFuzzyValue(BOOLEAN_FUZZY)
     maker.Build()
     return maker.Shape() if maker.IsDone() else None
 

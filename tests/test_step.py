@@ -16,7 +16,7 @@ import pytest
 from helpers import box, circle_loop, full_raster, model_of, rect_loop
 
 from recad_core import brep as brep_module
-from recad_core import bundled
+from recad_core import bundled, defaults
 from recad_core.brep import StepUnavailable, build_brep, ocp_problem, shape_volume
 from recad_core.curves import Arc, Circle, Line, Loop, Profile
 from recad_core.model import Normalization
@@ -33,10 +33,10 @@ HOLE = 2 * R  # the hole's radius on the plate, which spans [-1, 1]^2
 PLATE_VOLUME = (4 - math.pi * HOLE**2) * T
 
 
-def plate(frame=(1.0, 1.0), hole=Circle((0.5, 0.5), R), **kw):
-    """A 2 x 2 x T plate with a hole through it."""
+def plate(frame=(1.0, 1.0), hole=Circle((0.5, 0.5), R), holes=(), **kw):
+    """A 2 x 2 x T plate with a hole through it (a circle), or with these hole loops."""
     w, h = frame
-    sketch = Sketch.from_profiles([Profile(rect_loop(0, 0, w, h), (Loop((hole,)),))], frame)
+    sketch = Sketch.from_profiles([Profile(rect_loop(0, 0, w, h), (Loop((hole,)),) if hole else holes)], frame)
     return model_of((box((-1, -1, -T / 2), (1, 1, T / 2)), sketch), **kw)
 
 
@@ -177,6 +177,46 @@ def test_the_volume_allowance_is_the_slivers_between_arcs_and_their_polygons():
     model = model_of((box(), Sketch.from_profiles(overlapping, (1.0, 1.0))))
     assert build_brep(model).polygon_gap == 0.0
     assert check_step(model).valid
+
+
+@needs_ocp
+def test_a_hole_that_encloses_no_area_is_left_out_as_the_mesh_leaves_it():
+    # a slit that runs out and back twice, coming back 6.6e-10 beside where it started, as in
+    # the fusion360 model's part 566 (seed 0): the mesh has no material from it; OCCT took
+    # the face for one of bad orientation (here, of negative volume)
+    a, b, c, back = (0.3, 0.5), (0.4, 0.55), (0.45, 0.45), (0.3 + 6.6e-10, 0.5)
+    slit = Loop((Line(a, c), Line(c, back), Line(back, b), Line(b, a)))
+    checked = check_step(plate(hole=None, holes=(slit,)))
+    assert checked.valid, checked.detail
+    assert checked.volume == pytest.approx(4 * T, rel=1e-12)
+
+
+@needs_ocp
+def test_two_prisms_of_one_sketch_on_nearly_the_same_face_fuse_whole():
+    # the fusion360 model's part 41 (seed 0): one retrieved sketch on two x-directed faces
+    # that differ by 5e-4, so their elliptic walls are nearly tangent; without a fuzzy value
+    # the Boolean returned the first prism alone (5% less than the mesh), reporting no error
+    height = 0.8141908490231018
+    loop = Loop((Arc((0.1946378580110063, 0.3892757160213347), (-6.661338147750939e-16, 0.19463785801100708),
+                     (0.19463785801032707, 0.0)),
+                 Line((0.19463785801032707, 0.0), (0.5993857094068007, 1.1102230246251565e-16)),
+                 Arc((0.5993857094068007, 1.1102230246251565e-16), (0.88266279092549, 0.11733720908183165),
+                     (1.0, 0.40061429060052095)),
+                 Line((1.0, 0.40061429060052095), (1.0, height)),
+                 Line((1.0, height), (0.6339262990957575, height)),
+                 Line((0.6339262990957575, height), (0.6339262990957575, 0.5213318882997078)),
+                 Arc((0.6339262990957575, 0.5213318882997078), (0.595247941732961, 0.4279540733841312),
+                     (0.5018701268173844, 0.38927571602133476)),
+                 Line((0.5018701268173844, 0.38927571602133476), (0.1946378580110063, 0.3892757160213347))))
+    sketch = Sketch.from_profiles([Profile(loop)], (1.0, height))
+    model = model_of((box((-0.07079184800386429, -0.7119609117507935, -1.0),
+                          (0.08215759694576263, 0.7009256482124329, 1.0), direction="x"), sketch),
+                     (box((-0.07898987084627151, -0.7125322818756104, -1.0),
+                          (0.018254131078720093, 0.6966904401779175, 1.0), direction="x"), sketch))
+    checked = check_step(model)
+    assert checked.valid, checked.detail
+    first_alone = shape_volume(build_brep(replace(model, extrusions=model.extrusions[:1])).shape)
+    assert checked.volume > 1.05 * first_alone
 
 
 @needs_ocp
@@ -335,14 +375,13 @@ def test_fusion_parts_with_arcs_match_fusions_volume_more_closely_than_the_mesh(
 @pytest.mark.usefixtures("one_torch_thread")
 @needs_ocp
 def test_two_hundred_generated_parts_are_all_written_and_read_back(tmp_path):
-    """Of the procedural model's parts. The fusion360 model's are not there yet: of 200 (seed
-    0), 26 failed the STEP check on 2026-12-17 (14 invalid B-rep, 7 STEP volume differs, 5
-    empty solid; 3 more failed the mesh check; docs/step.md), so this specifies what holds today."""
+    """Of the default model: every part that passes the mesh check gets its STEP file (its
+    sketches, from real Fusion 360 parts, put clockwise arcs into stretched frames)."""
     from recad_core.batch.generate import run_generate
     from recad_core.pipeline import RecadPipeline
 
     out = tmp_path / "gen"
-    summary = run_generate(RecadPipeline.from_pretrained(bundled.model("procedural").folder), out, count=200, seed=0,
+    summary = run_generate(RecadPipeline.from_pretrained(bundled.model(defaults.MODEL).folder), out, count=200, seed=0,
                            fmt="step", progress=False)
     assert not [r for r in summary["invalid"] if "STEP" in r or "B-rep" in r], summary["invalid"]
     files = sorted(out.glob("*.step"))

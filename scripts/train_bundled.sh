@@ -49,7 +49,8 @@ for name in "${models[@]}"; do
         procedural)
             [ -f data/synth/synth_report.json ] || \
                 $recad data synth --count "$COUNT" --seed "$SEED" --out data/synth --workers 2
-            train_model procedural data/synth ;;
+            # trained before contact maps existed; --no-contact-maps reproduces its weights
+            train_model procedural data/synth --no-contact-maps ;;
         fusion360)
             if [ ! -f data/fusion360/import_report.json ]; then
                 if [ ! -d "$FUSION360" ]; then

@@ -71,6 +71,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                         "axis-aligned part (the fusion360 recipe; pass it to every stage of a run)")
     p.add_argument("--one-piece-only", action="store_true",
                    help="train only on parts whose solid is one connected piece (the fusion360 recipe)")
+    p.add_argument("--contact-maps", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_CONTACT_MAPS,
+                   help="sketches: let each frame see where the other boxes meet its face (default: "
+                        f"{'on' if defaults.TRAIN_CONTACT_MAPS else 'off'}; the procedural model was trained without)")
     p.set_defaults(run=run)
 
 
@@ -87,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         train = {"vae": stages.train_vae, "boxes": stages.train_boxes, "sketches": stages.train_sketches}[args.stage]
         sizes = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size)) if v is not None}
+        if args.stage == "sketches":
+            sizes["network"] = {"contact_maps": args.contact_maps}
         s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **sizes, **common)
         resumed = f", resumed at step {s['resumed_from']}" if s["resumed_from"] else ""
         line = (f"{s['stage']}: {s['steps']} steps{resumed} in {s['seconds']:.0f} s on {s['world_size']} "

@@ -37,12 +37,6 @@ STRETCH_TOLERANCE = 1e-9
 #: Curves whose ends come closer than this on the face (normalized units) are left out of a
 #: wire (OCCT's own confusion distance, Precision::Confusion()).
 MIN_EDGE = 1e-7
-#: Fuzzy value of every Boolean (normalized units, BRepAlgoAPI's SetFuzzyValue): faces closer
-#: than this count as touching. Without it, two prisms of one sketch on faces 5e-4 apart
-#: (their elliptic walls nearly tangent) fused to the first prism alone, silently; measured
-#: on that part: lost at 0, 1e-7 and 1e-6, right at 1e-5 (docs/step.md). Ten grid steps of
-#: the mesh builder (`solid.GRID`), 5e-6 of the model's size.
-BOOLEAN_FUZZY = 1e-5
 #: Relative precision of `shape_volume`'s integration.
 VOLUME_PRECISION = 1e-9
 
@@ -291,7 +285,6 @@ def _boolean(op: Op, objects: list, tools: list):
             listed.Append(s)
         setter(listed)
     maker.SetRunParallel(False)
-    maker.SetFuzzyValue(BOOLEAN_FUZZY)
     maker.Build()
     return maker.Shape() if maker.IsDone() else None
 

@@ -10,9 +10,7 @@ decoded raster's contours (`Mode.CONTOUR`). A model's padding copies are collaps
 its Booleans are built unions first, then subtracts. A sampled box is fitted to its
 sketch's material (`pieces.fit_to_sketch`), so a saved box is the extrusion's true extent.
 
-Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n));
-its number and kinds of extrusions are candidate 0's, so drawing again after a part fell into
-pieces does not shift the mix of extrusion counts towards the simple parts that hold together.
+Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
 
 Saved layout (`save_pretrained` / `from_pretrained`): the index `recad_pipeline.json`
 (format version, `n_max`, and each component's folder), `vae/`, `box_denoiser/`,
@@ -86,14 +84,6 @@ Judge = Callable[[int, Generated], Verdict]
 def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
     """The noise stream of candidate `candidate` of model `index`."""
     return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
-
-
-def items_rng(seed: int, index: int) -> np.random.Generator:
-    """Candidate 0's stream where it draws model `index`'s extrusion kinds (after its noise
-    seed): every candidate of the model draws them from here."""
-    rng = candidate_rng(seed, index, 0)
-    rng.integers(2**62)
-    return rng
 
 
 def _load_part(cls, folder: Path):
@@ -345,8 +335,8 @@ class RecadPipeline:
         sources, guides = [], []
         known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
         known = np.zeros((n, self.n_max), bool)
-        for b, (index, rng) in enumerate(zip(indices, rngs)):
-            items = self._items(rng if candidate == 0 else items_rng(seed, index), sampling, conditioning, fixed)
+        for b, rng in enumerate(rngs):
+            items = self._items(rng, sampling, conditioning, fixed)
             source = [int(i) for i in enc.padded_sources(len(items), self.n_max, rng)]
             sources.append(source)
             guides.append([enc.guidance_vector(*items[i]) for i in source])

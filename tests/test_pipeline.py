@@ -161,19 +161,6 @@ def test_asking_for_more_extrusions_than_the_model_holds_is_refused(pipeline):
         pipeline.generate(1, sampling=Sampling(guidance=parse_guidance(",".join(["z:union"] * 5))))
 
 
-def test_every_candidate_of_a_model_keeps_its_extrusions_and_draws_new_noise(pipeline, monkeypatch):
-    """A redraw (after pieces) must not shift the mix of extrusion counts: only the noise is new."""
-    kinds, boxes, items = [], [], pipeline._items
-    monkeypatch.setattr(pipeline, "_items", lambda *a: kinds.append(items(*a)) or kinds[-1])
-    for index in range(3):
-        for candidate in range(8):
-            model = pipeline._batch([index], 7, Sampling(steps=1), Conditioning(), candidate)[0].model
-            boxes.append(None if model is None else model.extrusions[0].box.min)
-        assert all(k == kinds[-8] for k in kinds[-8:])
-    assert len({tuple(k) for k in kinds}) > 1  # the models themselves differ
-    assert len({b for b in boxes if b is not None}) > 3
-
-
 def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pipeline):
     drawn = [pipeline._guidance_set(np.random.default_rng(i), exactly=2) for i in range(20)]
     assert {tuple(d) for d in drawn} == {((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)),

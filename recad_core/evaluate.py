@@ -126,19 +126,17 @@ def models_set(name: str, models: Sequence[CADModel], total: int | None = None, 
     for it, the references (thousands of parts, whose B-rep nobody reports) do not. With
     `brep_limit`, only the first that many models are B-rep checked (about 0.1 s a part)."""
     meshes, pieces, extrusions = [], [], []
-    no_brep = ocp_problem() if brep else "not asked for"
-    breps = None if no_brep else 0
     for model in models:
         checked = check_part(model)
         if checked.valid:
             meshes.append(checked.mesh)
             pieces.append(piece_count(checked.solid.manifold))
             extrusions.append(len(model))
-    checked = len(models) if brep_limit is None else min(brep_limit, len(models))
-    if breps is not None:
-        breps = sum(brep_valid(model) for model in models[:checked])
+    no_brep = ocp_problem() if brep else "not asked for"
+    limit = len(models) if brep_limit is None else min(brep_limit, len(models))
+    breps = None if no_brep else sum(brep_valid(model) for model in models[:limit])
     return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions,
-                   breps, f"not computed: {no_brep}" if no_brep else "", checked if breps is not None else None)
+                   breps, f"not computed: {no_brep}" if no_brep else "", None if no_brep else limit)
 
 
 def _run_total(summary: Path) -> int:

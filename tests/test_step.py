@@ -348,8 +348,8 @@ def test_fusion_parts_with_arcs_match_fusions_volume_more_closely_than_the_mesh(
 @needs_ocp
 def test_two_hundred_generated_parts_are_all_written_and_read_back(tmp_path):
     """Of the procedural model's parts. The fusion360 model's are measured instead
-    (docs/benchmarks.md): 988 of its 989 mesh-valid parts of 1,000 (seed 0) pass, and the
-    one that does not (index 41, a Boolean that loses a prism) is among its first 200."""
+    (docs/step.md): 992 of its 994 mesh-valid parts of 1,000 (seed 0) pass, and part 32,
+    one of the two that do not, is among its first 200."""
     from recad_core.batch.generate import run_generate
     from recad_core.pipeline import RecadPipeline
 

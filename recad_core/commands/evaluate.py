@@ -90,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     for option, folder in [("reference", f) for _, f in args.reference] + [("train", args.train)]:
         if folder and not Path(folder).is_dir():
             raise UsageError(f"--{option} {folder}: no such directory")
-    methods = [ev.load_set(folder, name, brep=True, brep_limit=args.brep_limit) for name, folder in args.generated or []]
+    brep = {"brep": True, "brep_limit": args.brep_limit}  # the evaluated sets' B-rep check, not the references'
+    methods = [ev.load_set(folder, name, **brep) for name, folder in args.generated or []]
     if args.generate:
         from ..batch.generate import run_generate
 
@@ -99,8 +100,7 @@ def run(args: argparse.Namespace) -> int:
                      sampling=sampling_of(args), progress=False)
         allowed = ", pieces allowed" if args.allow_pieces else ""
         model = args.weights or args.model or defaults.MODEL
-        methods.append(ev.load_set(out, f"RECAD {model} ({args.mode}, {args.steps} steps{allowed})", brep=True,
-                                   brep_limit=args.brep_limit))
+        methods.append(ev.load_set(out, f"RECAD {model} ({args.mode}, {args.steps} steps{allowed})", **brep))
     references = [ev.load_set(folder, name) for name, folder in args.reference]
     empty = [r.name for r in references if r.valid == 0]
     if empty:
@@ -109,10 +109,9 @@ def run(args: argparse.Namespace) -> int:
     if args.baselines:
         count = methods[0].total  # as many as the first evaluated set had outputs
         methods.append(ev.models_set("resample training set (ceiling)", ev.resample_baseline(train, count, args.seed),
-                                     brep=True, brep_limit=args.brep_limit))
+                                     **brep))
         methods.append(ev.models_set("random boxes + training sketches (floor)",
-                                     ev.random_boxes_baseline(train, count, args.seed), brep=True,
-                                     brep_limit=args.brep_limit))
+                                     ev.random_boxes_baseline(train, count, args.seed), **brep))
     empty = [m.name for m in methods if m.valid == 0]
     if empty:
         raise UsageError(f"no valid models or meshes in: {', '.join(empty)}")

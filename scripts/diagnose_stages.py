@@ -1,7 +1,7 @@
 """Which stage of a model keeps it from real parts (docs/results.md#where-the-gap-is).
 
-    .venv/bin/python scripts/diagnose_stages.py pieces [--model NAME] [--count N] [--seed S]
-    .venv/bin/python scripts/diagnose_stages.py real-boxes --train DIR --out DIR [--model NAME] [--count N]
+    .venv/bin/python scripts/diagnose_stages.py pieces [--model NAME | --weights DIR] [--count N] [--seed S]
+    .venv/bin/python scripts/diagnose_stages.py real-boxes --train DIR --out DIR [--model NAME | --weights DIR] [--count N]
 
 `pieces`: the first candidates of N models from noise (no rule, as --allow-pieces), and for
 each multi-extrusion part that falls into pieces the first cause that holds: its union boxes
@@ -10,7 +10,8 @@ a cut severs it.
 
 `real-boxes`: the sketch stage alone. The boxes of N training parts, drawn as the resample
 ceiling draws them (`evaluate.resample_baseline`, same seed), get sketches from the model
-(first candidate, no rule), written as *.recad.json to --out for `recad evaluate`.
+(first candidate, no rule), written as *.recad.json to --out for `recad evaluate`. Every
+model gets the same boxes and noise, so two models' outputs differ by their sketch stage alone.
 """
 
 from __future__ import annotations
@@ -72,13 +73,15 @@ def real_boxes(pipeline: RecadPipeline, train: Path, out: Path, count: int, seed
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("what", choices=["pieces", "real-boxes"])
-    p.add_argument("--model", default=defaults.MODEL)
+    chosen = p.add_mutually_exclusive_group()
+    chosen.add_argument("--model", default=defaults.MODEL, help=f"a bundled model ({defaults.MODEL})")
+    chosen.add_argument("--weights", type=Path, help="a pipeline folder instead (e.g. a training run's --out)")
     p.add_argument("--count", type=int, default=400)
     p.add_argument("--seed", type=int, default=defaults.SEED)
     p.add_argument("--train", type=Path, help="real-boxes: the training split")
     p.add_argument("--out", type=Path, help="real-boxes: where the models go")
     args = p.parse_args()
-    pipeline = RecadPipeline.from_pretrained(installed_folder(args.model))
+    pipeline = RecadPipeline.from_pretrained(args.weights or installed_folder(args.model))
     if args.what == "pieces":
         pieces(pipeline, args.count, args.seed)
     elif args.train is None or args.out is None:

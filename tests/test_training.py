@@ -21,6 +21,7 @@ from safetensors.torch import load_file
 from helpers import box, full_sketch, model_of, rect_loop
 from recad_core.curves import Profile
 from recad_core.encoding import GUIDES
+from recad_core.models.box_denoiser import BoxDenoiser
 from recad_core.models.sketch_vae import encode_mean
 from recad_core.recad_json import save
 from recad_core.sketch import Sketch
@@ -207,6 +208,28 @@ def test_same_seed_same_weights_and_resume_is_exact(stage: str, data_dir: Path, 
     assert (first["resumed_from"], second["resumed_from"]) == (0, 4)
     assert [e["step"] for e in log(outs["resumed"], stage)] == [1, 2, 3, 4, 5, 6]
     assert [e["loss"] for e in log(outs["resumed"], stage)] == [e["loss"] for e in log(outs["a"], stage)]
+
+
+def test_ema_saves_the_moving_average_of_the_same_training_path(data_dir: Path, tmp_path: Path) -> None:
+    outs = {name: tmp_path / name for name in ("raw", "ema", "ema_resumed")}
+    train_boxes(data_dir, outs["raw"], steps=6, batch_size=8, network=BOX_NET, progress=False)
+    train_boxes(data_dir, outs["ema"], steps=6, batch_size=8, network=BOX_NET, progress=False, ema=True)
+    for steps in (4, 6):  # stopped at step 4, then resumed
+        train_boxes(data_dir, outs["ema_resumed"], steps=steps, batch_size=8, checkpoint_every=2, network=BOX_NET,
+                    progress=False, ema=True)
+    last = {name: torch.load(out / "checkpoints" / "boxes" / "step-00000006.pt", weights_only=True)
+            for name, out in outs.items()}
+    assert identical(last["raw"]["model"], last["ema"]["model"])  # the average does not steer training
+    assert "ema" not in last["raw"] and last["ema"]["ema"]["optimization_step"] == 6
+    saved = {name: weights(out / "box_denoiser") for name, out in outs.items()}
+    assert identical(saved["raw"], last["raw"]["model"])
+    assert not identical(saved["ema"], saved["raw"])
+    assert identical(saved["ema"], saved["ema_resumed"])
+    names = [name for name, _ in BoxDenoiser(**BOX_NET).named_parameters()]
+    averaged = dict(zip(names, last["ema"]["ema"]["shadow_params"], strict=True))
+    assert all(torch.equal(saved["ema"][k], v) for k, v in averaged.items())
+    with pytest.raises(TrainingError, match="same settings"):  # a raw run's checkpoint does not resume with ema
+        train_boxes(data_dir, outs["raw"], steps=8, batch_size=8, network=BOX_NET, progress=False, ema=True)
 
 
 def test_checkpoints_load_weights_only_and_refuse_other_settings(data_dir: Path, tmp_path: Path) -> None:

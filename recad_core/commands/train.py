@@ -74,6 +74,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--contact-maps", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_CONTACT_MAPS,
                    help="sketches: let each frame see where the other boxes meet its face (default: "
                         f"{'on' if defaults.TRAIN_CONTACT_MAPS else 'off'}; the procedural model was trained without)")
+    p.add_argument("--ema", action=argparse.BooleanOptionalAction, default=None,
+                   help="save a moving average of the weights rather than the last step's (default per stage: "
+                        f"{_per_stage({k: 'on' if v else 'off' for k, v in defaults.TRAIN_EMA.items()})})")
     p.set_defaults(run=run)
 
 
@@ -89,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
                 f"in {s['seconds']:.0f} s")
     else:
         train = {"vae": stages.train_vae, "boxes": stages.train_boxes, "sketches": stages.train_sketches}[args.stage]
-        sizes = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size)) if v is not None}
+        sizes = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("ema", args.ema))
+                 if v is not None}
         if args.stage == "sketches":
             sizes["network"] = {"contact_maps": args.contact_maps}
         s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **sizes, **common)

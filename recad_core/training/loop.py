@@ -2,6 +2,12 @@
 for a fixed number of steps, checkpoints that a rerun resumes from by itself, a JSONL loss
 log and a progress bar, and the same code on one CPU or under `torchrun` with DDP.
 
+With `ema`, the loop also keeps an exponential moving average of the weights (diffusers'
+EMAModel, with its warm-up, so the average forgets the first, poor steps) and saves that
+average instead of the last step's weights: the usual answer for diffusion models trained
+at a fixed learning rate, whose last weights are one noisy point of a still-moving walk.
+The raw weights' path is the same with or without it.
+
 Reproducibility is the contract: the same settings give bit-identical weights (on the same
 machine, thread count and world size), and a run stopped after a checkpoint and resumed
 gives the same weights as one that never stopped. That holds because
@@ -42,6 +48,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
+from diffusers.training_utils import EMAModel
 from tqdm import tqdm
 
 from .. import defaults
@@ -70,6 +77,7 @@ class RunConfig:
     device: str = defaults.DEVICE
     checkpoint_every: int = defaults.CHECKPOINT_EVERY
     progress: bool = True
+    ema: bool = False
 
     def checkpoint_dir(self) -> Path:
         return Path(self.out_dir) / "checkpoints" / self.stage
@@ -176,7 +184,8 @@ def _set_rng_state(state: dict, shared: torch.Generator) -> None:
 
 def _settings(config: RunConfig) -> dict:
     """What a checkpoint must agree on with the run that resumes it."""
-    return {"stage": config.stage, "seed": config.seed, "batch_size": config.batch_size, "lr": config.lr}
+    return {"stage": config.stage, "seed": config.seed, "batch_size": config.batch_size, "lr": config.lr,
+            "ema": config.ema}
 
 
 def _save_checkpoint(config: RunConfig, state: dict) -> None:
@@ -204,10 +213,15 @@ def _load_latest(config: RunConfig) -> dict | None:
     return state
 
 
-def _resume(config: RunConfig, model: nn.Module, optimizer: torch.optim.Optimizer,
+def _moving_average(model: nn.Module) -> EMAModel:
+    return EMAModel(model.parameters(), decay=defaults.TRAIN_EMA_MAX_DECAY, use_ema_warmup=True,
+                    power=defaults.TRAIN_EMA_POWER)
+
+
+def _resume(config: RunConfig, model: nn.Module, optimizer: torch.optim.Optimizer, ema: EMAModel | None,
             shared: torch.Generator) -> tuple[int, float, float]:
-    """Load the latest checkpoint, if any, into model, optimizer and RNGs; (step, seconds,
-    loss) it was at, or (0, 0.0, nan)."""
+    """Load the latest checkpoint, if any, into model, optimizer, moving average and RNGs;
+    (step, seconds, loss) it was at, or (0, 0.0, nan)."""
     state = _load_latest(config)
     if state is None:
         return 0, 0.0, float("nan")
@@ -217,6 +231,8 @@ def _resume(config: RunConfig, model: nn.Module, optimizer: torch.optim.Optimize
         raise TrainingError(f"the checkpoint in {config.checkpoint_dir()} does not fit this model "
                             f"(another network size or --n-max?): {exc}") from None
     optimizer.load_state_dict(state["optimizer"])
+    if ema is not None:
+        ema.load_state_dict(state["ema"])
     _set_rng_state(state["rng"], shared)
     return state["step"], state["seconds"], state["loss"]
 
@@ -237,7 +253,8 @@ def train(config: RunConfig, build_model: Callable[[], nn.Module], loss_fn: Loss
           save_model: Callable[[nn.Module], None]) -> dict:
     """Train `build_model()` (built after seeding, so its initial weights follow the seed)
     for `config.steps` steps of `loss_fn` on `batches`, resuming from the latest checkpoint
-    when there is one; rank 0 then calls `save_model` on the trained model. Returns a summary:
+    when there is one; rank 0 then calls `save_model` on the trained model (its moving
+    average, with `config.ema`). Returns a summary:
     stage, steps, resumed_from, final_loss, seconds (all runs of this training together),
     world_size."""
     if config.steps < 1 or config.batch_size < 1 or config.checkpoint_every < 1:
@@ -251,7 +268,8 @@ def train(config: RunConfig, build_model: Callable[[], nn.Module], loss_fn: Loss
         shared = torch.Generator().manual_seed(config.seed)
         model = build_model().to(device)
         optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr)
-        start, seconds, loss_value = _resume(config, model, optimizer, shared)
+        ema = _moving_average(model) if config.ema else None
+        start, seconds, loss_value = _resume(config, model, optimizer, ema, shared)
         objective: nn.Module = _Objective(model, loss_fn)
         if world > 1:
             # broadcasts rank 0's weights: no rank is still reading the checkpoint after this
@@ -277,6 +295,8 @@ def train(config: RunConfig, build_model: Callable[[], nn.Module], loss_fn: Loss
                     optimizer.zero_grad(set_to_none=True)
                     loss.backward()
                 optimizer.step()
+                if ema is not None:
+                    ema.step(model.parameters())
                 values = torch.tensor([loss.item(), *extras.values()], dtype=torch.float64)
                 if world > 1:  # the log shows the global batch's loss (nccl reduces on the GPU)
                     on_device = values.to(device)
@@ -293,6 +313,7 @@ def train(config: RunConfig, build_model: Callable[[], nn.Module], loss_fn: Loss
                         _save_checkpoint(config, {
                             "settings": _settings(config), "step": done, "seconds": seconds, "loss": loss_value,
                             "model": model.state_dict(), "optimizer": optimizer.state_dict(),
+                            **({"ema": ema.state_dict()} if ema is not None else {}),
                             "rng": _rng_state(shared)})
                 bar.set_postfix(loss=f"{loss_value:.4f}", refresh=False)
                 bar.update()
@@ -301,6 +322,8 @@ def train(config: RunConfig, build_model: Callable[[], nn.Module], loss_fn: Loss
             if log is not None:
                 log.close()
         model.eval()
+        if ema is not None:
+            ema.copy_to(model.parameters())
         if main:
             save_model(model)
         if world > 1:

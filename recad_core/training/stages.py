@@ -81,7 +81,8 @@ def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = default
               batch_size: int = defaults.TRAIN_BATCH["vae"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
               n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
               kl_weight: float = defaults.TRAIN_KL_WEIGHT, network: Mapping[str, Any] | None = None,
-              progress: bool = True, augment: bool = False, one_piece_only: bool = False) -> dict:
+              progress: bool = True, augment: bool = False, one_piece_only: bool = False,
+              ema: bool = defaults.TRAIN_EMA["vae"]) -> dict:
     """The sketch VAE on the dataset's unique rasters (MSE + kl_weight * KL); saved to OUT/vae."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     rasters = RasterDataset(data.rasters)
@@ -89,7 +90,7 @@ def train_vae(data_dir: str | Path, out_dir: str | Path, *, steps: int = default
     def loss_fn(vae, batch, generator):  # the posterior sample draws from torch's step-seeded RNG
         return vae_loss(vae, rasters[batch["index"]].to(dev), kl_weight)
 
-    summary = train(RunConfig("vae", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
+    summary = train(RunConfig("vae", out, steps, batch_size, lr, seed, device, checkpoint_every, progress, ema),
                     lambda: build_sketch_vae(**(network or {})), loss_fn, raster_batches(data, batch_size, seed),
                     lambda vae: vae.save_pretrained(out / VAE_DIR))
     _finish(out)
@@ -100,7 +101,7 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defau
                 batch_size: int = defaults.TRAIN_BATCH["boxes"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
                 n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                 network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
-                one_piece_only: bool = False) -> dict:
+                one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["boxes"]) -> dict:
     """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5); the
     dataset's guidance histogram goes into its config. Saved to OUT/box_denoiser."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
@@ -111,7 +112,7 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defau
         denoise = lambda x, t: model(x.to(dev), guide, t.to(dev)).to(x.device)  # noqa: E731
         return ddpm_loss(denoise, batch["coords"], scheduler, generator), {}
 
-    summary = train(RunConfig("boxes", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
+    summary = train(RunConfig("boxes", out, steps, batch_size, lr, seed, device, checkpoint_every, progress, ema),
                     lambda: BoxDenoiser(n_max=n_max, guidance_histogram=histogram, **(network or {})), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / BOX_DIR))
     _finish(out, scheduler)
@@ -122,7 +123,7 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = de
                    batch_size: int = defaults.TRAIN_BATCH["sketches"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED,
                    device: str = defaults.DEVICE, n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                    network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
-                   one_piece_only: bool = False) -> dict:
+                   one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["sketches"]) -> dict:
     """Stage 2, the sketch denoiser: noise on the slots' VAE latents / latent_scale
     (B, n_max, 3, 4, 4) given the boxes E = E_c || E_g (B, n_max, 11). latent_scale, the std
     of all unique rasters' latents, goes into its config. Saved to OUT/sketch_denoiser."""
@@ -137,7 +138,7 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = de
         denoise = lambda x, t: model(x.to(dev), boxes, t.to(dev)).to(x.device)  # noqa: E731
         return ddpm_loss(denoise, latents[batch["raster"]], scheduler, generator), {}
 
-    summary = train(RunConfig("sketches", out, steps, batch_size, lr, seed, device, checkpoint_every, progress),
+    summary = train(RunConfig("sketches", out, steps, batch_size, lr, seed, device, checkpoint_every, progress, ema),
                     lambda: SketchDenoiser(**{"latent_scale": latent_scale, "contact_maps": defaults.TRAIN_CONTACT_MAPS,
                                               **(network or {})}), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / SKETCH_DIR))

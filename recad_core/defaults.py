@@ -68,7 +68,7 @@ TRAIN_LR = 5e-4  # AdamW, the paper's
 TRAIN_KL_WEIGHT = 1e-6
 #: Which stages save a moving average of their weights (training/loop.py), and its shape:
 #: warm-up power 3/4 (diffusers' advice for runs of under 10k steps), at most 0.999.
-TRAIN_EMA = {"vae": False, "boxes": False, "sketches": False}
+TRAIN_EMA = {"vae": False, "boxes": True, "sketches": True}
 TRAIN_EMA_POWER = 0.75
 TRAIN_EMA_MAX_DECAY = 0.999
 #: New sketch denoisers see where the other boxes meet their face (models/contact_maps.py).

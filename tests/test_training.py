@@ -212,7 +212,7 @@ def test_same_seed_same_weights_and_resume_is_exact(stage: str, data_dir: Path, 
 
 def test_ema_saves_the_moving_average_of_the_same_training_path(data_dir: Path, tmp_path: Path) -> None:
     outs = {name: tmp_path / name for name in ("raw", "ema", "ema_resumed")}
-    train_boxes(data_dir, outs["raw"], steps=6, batch_size=8, network=BOX_NET, progress=False)
+    train_boxes(data_dir, outs["raw"], steps=6, batch_size=8, network=BOX_NET, progress=False, ema=False)
     train_boxes(data_dir, outs["ema"], steps=6, batch_size=8, network=BOX_NET, progress=False, ema=True)
     for steps in (4, 6):  # stopped at step 4, then resumed
         train_boxes(data_dir, outs["ema_resumed"], steps=steps, batch_size=8, checkpoint_every=2, network=BOX_NET,

@@ -46,9 +46,9 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.distributed as dist
+from diffusers.training_utils import EMAModel
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
-from diffusers.training_utils import EMAModel
 from tqdm import tqdm
 
 from .. import defaults
@@ -184,8 +184,9 @@ def _set_rng_state(state: dict, shared: torch.Generator) -> None:
 
 def _settings(config: RunConfig) -> dict:
     """What a checkpoint must agree on with the run that resumes it."""
-    return {"stage": config.stage, "seed": config.seed, "batch_size": config.batch_size, "lr": config.lr,
-            "ema": config.ema}
+    settings = {"stage": config.stage, "seed": config.seed, "batch_size": config.batch_size, "lr": config.lr}
+    # only when on, so checkpoints written before the option still resume without it
+    return {**settings, "ema": True} if config.ema else settings
 
 
 def _save_checkpoint(config: RunConfig, state: dict) -> None:

@@ -16,7 +16,7 @@ FUSION360=${FUSION360:-../shared/data/fusion360_build123d}
 COUNT=${COUNT:-5700}   # generated parts per row, so that each run draws its own PER_RUN of them:
 PER_RUN=${PER_RUN:-1900}  # at least 3x the 633 test parts (one seed's 1,900 alone hide the spread between sets)
 STEPS=${STEPS:-10}     # PNDM steps of the table's rows (the sampler table compares them)
-BREP=${BREP:-500}      # Valid (B-rep) from the first BREP parts of each row (about 0.1 s a part)
+BREP=${BREP:-300}      # Valid (B-rep) from the first BREP parts of each row (about 0.1 s a part)
 mkdir -p "$OUT"
 [ -f data/fusion360/import_report.json ] || "$R" data import-fusion360 "$FUSION360" --out data/fusion360 --workers 2
 refs=(--reference "Fusion 360 test=data/fusion360/test")

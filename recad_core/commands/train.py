@@ -92,11 +92,12 @@ def run(args: argparse.Namespace) -> int:
                 f"in {s['seconds']:.0f} s")
     else:
         train = {"vae": stages.train_vae, "boxes": stages.train_boxes, "sketches": stages.train_sketches}[args.stage]
-        sizes = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("ema", args.ema))
+        # options left unset keep the stage's own default
+        given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("ema", args.ema))
                  if v is not None}
         if args.stage == "sketches":
-            sizes["network"] = {"contact_maps": args.contact_maps}
-        s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **sizes, **common)
+            given["network"] = {"contact_maps": args.contact_maps}
+        s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **given, **common)
         resumed = f", resumed at step {s['resumed_from']}" if s["resumed_from"] else ""
         line = (f"{s['stage']}: {s['steps']} steps{resumed} in {s['seconds']:.0f} s on {s['world_size']} "
                 f"process(es), final loss {s['final_loss']:.4g}")

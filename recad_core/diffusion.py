@@ -88,6 +88,16 @@ def make_sampler(kind: Sampler | str, steps: int, schedule: DDPMScheduler):
     return sampler
 
 
+def steer(eps: torch.Tensor, x: torch.Tensor, timesteps: torch.Tensor, schedule: DDPMScheduler,
+          correct: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
+    """The noise that makes a step's predicted clean sample x0 = (x - sqrt(1 - abar) eps) /
+    sqrt(abar) come out as `correct(x0)`: how a sampler is steered without its scheduler
+    knowing."""
+    abar = schedule.alphas_cumprod[timesteps].to(x.dtype).reshape(-1, *[1] * (x.dim() - 1))
+    a, s = abar.sqrt(), (1 - abar).sqrt()
+    return (x - a * correct((x - s * eps) / a)) / s
+
+
 def _noise(shape: tuple[int, ...], generators: list[torch.Generator]) -> torch.Tensor:
     """Gaussian noise whose row b comes from generators[b] alone, so a model's sample does
     not depend on which batch it shares."""

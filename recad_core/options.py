@@ -97,11 +97,15 @@ class Sampling:
     device: str = defaults.DEVICE
     allow_pieces: bool = defaults.ALLOW_PIECES
     max_candidates: int = defaults.MAX_CANDIDATES
+    connect: float = defaults.CONNECT
 
     def __post_init__(self) -> None:
         _positive(self.steps, "the number of sampling steps")
         _positive(self.batch_size, "the batch size")
         _positive(self.max_candidates, "the number of candidates per model")
+        if isinstance(self.connect, bool) or not isinstance(self.connect, (int, float)) or not 0 <= self.connect <= 1:
+            raise ValidationError(f"the connect strength must be a number from 0 to 1, got {self.connect!r}")
+        object.__setattr__(self, "connect", float(self.connect))
         if not isinstance(self.allow_pieces, bool):
             raise ValidationError(f"allow_pieces must be true or false, got {self.allow_pieces!r}")
         object.__setattr__(self, "sampler", _enum(Sampler, self.sampler, "sampler"))
@@ -115,7 +119,7 @@ class Sampling:
         return {"steps": self.steps, "sampler": self.sampler.value, "mode": self.mode.value,
                 "guidance": guidance_text(self.guidance) if self.guidance else None,
                 "batch_size": self.batch_size, "device": self.device, "allow_pieces": self.allow_pieces,
-                "max_candidates": self.max_candidates}
+                "max_candidates": self.max_candidates, "connect": self.connect}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Sampling":
@@ -130,7 +134,8 @@ class Sampling:
                    mode=data.get("mode", defaults.MODE), guidance=parse_guidance(guidance) if guidance else None,
                    batch_size=data.get("batch_size", defaults.BATCH_SIZE), device=data.get("device", defaults.DEVICE),
                    allow_pieces=data.get("allow_pieces", defaults.ALLOW_PIECES),
-                   max_candidates=data.get("max_candidates", defaults.MAX_CANDIDATES))
+                   max_candidates=data.get("max_candidates", defaults.MAX_CANDIDATES),
+                   connect=data.get("connect", defaults.CONNECT))
 
 
 @dataclass(frozen=True)

@@ -52,22 +52,30 @@ def one_piece(model: CADModel) -> bool | None:
     return piece_count(solid.manifold) == 1 if solid.valid else None
 
 
-def _touch(a: ExtrusionBox, b: ExtrusionBox) -> bool:
-    """Whether two boxes share a face area or a volume (an edge or a corner is not enough:
-    a solid joined there is not a 2-manifold)."""
-    gaps = np.maximum(a.min, b.min) - np.minimum(a.max, b.max)  # > 0: apart along that axis
-    return bool((gaps <= TOUCH_TOLERANCE).all() and np.count_nonzero(gaps < -TOUCH_TOLERANCE) >= 2)
+def gaps_between(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(N, N, 3) gaps between N boxes' corners lo, hi (N, 3) along each axis (> 0: apart)."""
+    return np.maximum(lo[:, None], lo[None]) - np.minimum(hi[:, None], hi[None])
+
+
+def touching(gaps: np.ndarray) -> np.ndarray:
+    """Whether boxes share a face area or a volume, from their gaps (..., 3). An edge or a
+    corner is not enough: a solid joined there is not a 2-manifold."""
+    return (gaps <= TOUCH_TOLERANCE).all(-1) & ((gaps < -TOUCH_TOLERANCE).sum(-1) >= 2)
+
+
+def touch_groups(touch: np.ndarray, members: list[int]) -> list[list[int]]:
+    """`members` in groups that touch transitively (`touch`: an (N, N) bool matrix), sorted."""
+    groups: list[list[int]] = []
+    for i in members:
+        joined = [g for g in groups if any(touch[i, j] for j in g)]
+        groups = [g for g in groups if g not in joined] + [sorted([i, *(j for g in joined for j in g)])]
+    return sorted(groups)
 
 
 def union_groups(boxes: tuple[ExtrusionBox, ...] | list[ExtrusionBox]) -> list[list[int]]:
     """The union boxes' indices in groups that touch or overlap (transitively), in order."""
-    unions = [i for i, b in enumerate(boxes) if b.op is Op.UNION]
-    groups: list[list[int]] = []
-    for i in unions:
-        joined = [g for g in groups if any(_touch(boxes[i], boxes[j]) for j in g)]
-        merged = sorted([i, *(j for g in joined for j in g)])
-        groups = [g for g in groups if g not in joined] + [merged]
-    return sorted(groups)
+    lo, hi = np.array([b.min for b in boxes], float), np.array([b.max for b in boxes], float)
+    return touch_groups(touching(gaps_between(lo, hi)), [i for i, b in enumerate(boxes) if b.op is Op.UNION])
 
 
 def material_bounds(sketch: Sketch) -> tuple[float, float, float, float]:

@@ -35,7 +35,8 @@ from . import defaults
 from . import encoding as enc
 from .boxes import Direction, Op
 from .bundled import INDEX_FILE, installed_folder
-from .diffusion import load_schedule, sample, save_schedule, train_scheduler
+from .connect import pull_together
+from .diffusion import load_schedule, sample, save_schedule, steer, train_scheduler
 from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
@@ -203,13 +204,25 @@ class RecadPipeline:
         p = self._guidance_p[ok] / self._guidance_p[ok].sum()
         return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
 
-    def _sample_coords(self, guide: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
-                       known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
-        def eps(x, t):
-            return self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
+    def _sample_coords(self, guide: torch.Tensor, sources: list[list[int]], sampling: Sampling,
+                       generators: list[torch.Generator], known: torch.Tensor | None = None,
+                       mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
+        `_assemble` takes (each item's first) are pulled into contact as they are denoised."""
+        first = torch.as_tensor([[src.index(i) == slot for slot, i in enumerate(src)] for src in sources])
+        unions = first & (guide[..., 3 + enc.OPS.index(Op.UNION)] > 0.5)
+        movable = ~mask[..., 0] if mask is not None else torch.ones_like(unions)
 
-        return sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
-                      steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
+        def connected(x0):
+            return pull_together(x0, unions, movable, strength=sampling.connect)
+
+        def eps(x, t):
+            e = self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
+            return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
+
+        coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
+                        steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
+        return pull_together(coords, unions, movable, strength=1.0) if sampling.connect > 0 else coords
 
     def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
                         known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -350,7 +363,8 @@ class RecadPipeline:
             coords = torch.as_tensor(known_coords)
         else:
             mask = torch.as_tensor(known)[..., None] if fixed else None
-            coords = self._sample_coords(guide, sampling, generators, torch.as_tensor(known_coords) if fixed else None,
+            coords = self._sample_coords(guide, sources, sampling, generators,
+                                         torch.as_tensor(known_coords) if fixed else None,
                                          mask)
         clock = self._lap("boxes", clock)
         known_latents = mask = None

@@ -176,15 +176,16 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
 
 def test_sampling_options_round_trip_and_refuse_bad_values():
     sampling = Sampling(steps=7, sampler="ddpm", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
-                        batch_size=3, allow_pieces=True, max_candidates=2)
+                        batch_size=3, allow_pieces=True, max_candidates=2, connect=0.5)
     assert sampling.sampler is Sampler.DDPM and sampling.mode is Mode.CONTOUR
     data = sampling.to_dict()
     assert data == {"steps": 7, "sampler": "ddpm", "mode": "contour", "guidance": "z:union,x:subtract",
-                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2}
+                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2, "connect": 0.5}
     assert Sampling.from_dict(json.loads(json.dumps(data))) == sampling
     assert Sampling.from_dict({}) == Sampling()
     for bad in ({"steps": 0}, {"steps": "5"}, {"sampler": "euler"}, {"mode": "vector"}, {"batch_size": -1},
-                {"guidance": "x:subtract"}, {"guidance": 3}, {"allow_pieces": "yes"}, {"max_candidates": 0}):
+                {"guidance": "x:subtract"}, {"guidance": 3}, {"allow_pieces": "yes"}, {"max_candidates": 0},
+                {"connect": 1.5}, {"connect": -0.1}, {"connect": "1"}, {"connect": True}):
         with pytest.raises(ValidationError):
             Sampling.from_dict(bad)
 
@@ -270,3 +271,40 @@ def test_each_installed_bundled_model_describes_itself(name):
     assert index["n_max"] == json.loads((root / "box_denoiser" / "config.json").read_text())["n_max"]
     assert all((root / folder).is_dir() for folder in index["components"].values())
     assert load_schedule(root / index["components"]["scheduler"]).config.num_train_timesteps == 1000
+
+
+class ApartLayout(torch.nn.Module):
+    """A box denoiser whose every prediction is the same layout: small boxes in a row along x, 0.29 apart."""
+
+    def __init__(self, schedule, config):
+        super().__init__()
+        self.schedule, self.config = schedule, config
+        n_max = config.n_max
+        x = np.linspace(-1, 1, 2 * n_max)
+        self.layout = torch.tensor([[x[2 * k], -0.1, -0.1, x[2 * k + 1], 0.1, 0.1] for k in range(n_max)],
+                                   dtype=torch.float32)
+
+    def forward(self, coords, guide, timestep):
+        abar = self.schedule.alphas_cumprod[timestep].reshape(-1, 1, 1)
+        return (coords - abar.sqrt() * self.layout) / (1 - abar).sqrt()
+
+
+def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
+    """With `connect`, the union boxes a model is built from (each item's first slot) touch
+    even when the denoiser lays them out apart; the padding copies and the cuts are free."""
+    from recad_core.pieces import union_groups
+
+    apart = RecadPipeline(pipeline.vae, ApartLayout(pipeline.schedule, pipeline.box_denoiser.config), pipeline.sketch_denoiser,
+                          pipeline.retrieval, pipeline.schedule)
+    items = [(Direction.Z, Op.UNION), (Direction.X, Op.UNION), (Direction.Y, Op.UNION), (Direction.Z, Op.SUBTRACT)]
+    sources = [[int(i) for i in np.random.default_rng(b).permutation(4)] for b in range(8)]
+    guide = torch.as_tensor(np.array([[enc.guidance_vector(*items[i]) for i in src] for src in sources]))
+    generators = [torch.Generator().manual_seed(b) for b in range(8)]
+
+    def union_group_counts(connect: float) -> set[int]:
+        coords = apart._sample_coords(guide, sources, Sampling(steps=5, connect=connect), generators).numpy()
+        return {len(union_groups([enc.decode_box(c, g, 1e-3) for c, g in zip(coords[b], guide[b].numpy())]))
+                for b in range(8)}
+
+    assert union_group_counts(0.0) == {3}
+    assert union_group_counts(1.0) == {1}

@@ -87,7 +87,7 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> None:
-    """--steps, --sampler, --mode, --batch-size, --allow-pieces and --max-candidates; `prefix`
+    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates and --connect; `prefix`
     starts their help (e.g. "--generate: ")."""
     p.add_argument("--steps", type=positive_int, default=defaults.STEPS, metavar="K",
                    help=f"{prefix}sampling steps ({defaults.STEPS})")
@@ -103,12 +103,16 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> Non
                         f"dropped and another drawn, except for a box layout of separate groups)")
     p.add_argument("--max-candidates", type=positive_int, default=defaults.MAX_CANDIDATES, metavar="K",
                    help=f"{prefix}candidates drawn per model before it counts as invalid ({defaults.MAX_CANDIDATES})")
+    p.add_argument("--connect", type=float, default=defaults.CONNECT, metavar="S",
+                   help=f"{prefix}how far each box sampling step pulls union boxes that do not touch towards "
+                        f"each other, 0 to 1; 0 turns it off ({defaults.CONNECT:g})")
 
 
 def sampling_of(args: argparse.Namespace, **given) -> Sampling:
     """The Sampling the parsed options describe (`given` overrides or adds fields, e.g. guidance)."""
     fields = {"steps": args.steps, "sampler": args.sampler, "mode": args.mode, "batch_size": args.batch_size,
-              "device": args.device, "allow_pieces": args.allow_pieces, "max_candidates": args.max_candidates}
+              "device": args.device, "allow_pieces": args.allow_pieces, "max_candidates": args.max_candidates,
+              "connect": args.connect}
     return Sampling(**{**fields, **given})
 
 

@@ -1,0 +1,61 @@
+"""Where sampled union boxes are pulled into contact while they are denoised.
+
+The box denoiser lays out a multi-extrusion part whose union boxes do not touch in about one
+sample in five (the real parts: one in twenty), and such a part can only fall into pieces.
+At every sampling step the clean boxes the denoiser predicts are looked at: where their
+union boxes form several groups that do not touch, the groups are joined along the
+shortest gaps (a spanning tree over the groups), and the faces that look at each other
+across each gap are moved towards each other, `strength` of the way to an overlap of
+`margin`. The step then goes on from the corrected prediction, so the denoiser lays out the
+rest around it. Samples whose union boxes already hold together are left exactly as they
+are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .pieces import gaps_between, touch_groups, touching
+
+#: The overlap (normalized units, the model spans 2) that a joined gap is pulled to: enough
+#: for the boxes to share a face area after the solid builder's snapping.
+MARGIN = 0.02
+
+
+def _bridges(lo: np.ndarray, hi: np.ndarray, unions: np.ndarray, margin: float) -> list[tuple[int, int]]:
+    """The slot pairs that join one sample's union groups along the shortest gaps (Prim's
+    spanning tree over the groups); none when the unions already hold together."""
+    gaps = gaps_between(lo, hi)
+    groups = touch_groups(touching(gaps), [int(i) for i in np.flatnonzero(unions)])
+    if len(groups) < 2:
+        return []
+    distance = np.sqrt((np.maximum(gaps + margin, 0.0) ** 2).sum(-1))
+    tree, rest, pairs = list(groups[0]), groups[1:], []
+    while rest:
+        k, i, j = min(((k, i, j) for k, g in enumerate(rest) for i in tree for j in g),
+                      key=lambda kij: distance[kij[1], kij[2]])
+        pairs.append((i, j))
+        tree += rest.pop(k)
+    return pairs
+
+
+def pull_together(x0: torch.Tensor, unions: torch.Tensor, movable: torch.Tensor, *, strength: float,
+                  margin: float = MARGIN) -> torch.Tensor:
+    """Predicted clean boxes x0 (B, N, 6: min and max corners, either order) with the faces
+    across each bridging gap of each sample's union slots (`unions`, (B, N) bool) moved
+    `strength` of the way to an overlap of `margin`, on the `movable` (B, N) slots only."""
+    with torch.enable_grad():  # samplers run under no_grad
+        coords = x0.detach().clone().requires_grad_(True)
+        lo = torch.minimum(coords[..., :3], coords[..., 3:])
+        hi = torch.maximum(coords[..., :3], coords[..., 3:])
+        lo_np, hi_np = lo.detach().numpy(), hi.detach().numpy()
+        energy = coords.new_zeros(())
+        for b in range(x0.shape[0]):
+            for i, j in _bridges(lo_np[b], hi_np[b], unions[b].numpy(), margin):
+                gap = torch.maximum(lo[b, i], lo[b, j]) - torch.minimum(hi[b, i], hi[b, j])
+                energy = energy + 0.25 * (torch.relu(gap + margin) ** 2).sum()  # each face moves half
+        if not energy.requires_grad:
+            return x0
+        (grad,) = torch.autograd.grad(energy, coords)
+    return x0 - strength * grad * movable[..., None].to(x0.dtype)

@@ -6,8 +6,9 @@ At every sampling step the clean boxes the denoiser predicts are looked at: wher
 union boxes form several groups that do not touch, the groups are joined along the
 shortest gaps (a spanning tree over the groups), and the faces that look at each other
 across each gap are moved towards each other, `strength` of the way to an overlap of
-`margin`. The step then goes on from the corrected prediction, so the denoiser lays out the
-rest around it. Samples whose union boxes already hold together are left exactly as they
+`margin`. The step then goes on from the corrected prediction (`diffusion.steer`), so the
+denoiser lays out the rest around it, and after the last step the pipeline closes what is
+left (strength 1). Samples whose union boxes already hold together are left exactly as they
 are.
 """
 

@@ -87,7 +87,8 @@ class Sampling:
     """How models are sampled. `guidance` fixes the number and kinds of the extrusions;
     `device` is where the networks run (a pipeline is loaded there). A candidate that falls
     into pieces is drawn again (`pieces.PieceRule`) unless `allow_pieces`, up to
-    `max_candidates` per model."""
+    `max_candidates` per model. `connect` (0 to 1) is how far each box sampling step pulls
+    union boxes that do not touch towards each other (`connect.pull_together`)."""
 
     steps: int = defaults.STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)

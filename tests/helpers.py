@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from recad_core.boxes import ExtrusionBox
 from recad_core.curves import Circle, Line, Loop, Profile
 from recad_core.model import CADModel, Extrusion
 from recad_core.sketch import MODEL_RESOLUTION, Sketch
+
+if TYPE_CHECKING:  # for the annotations only: the helpers load without torch
+    import torch
 
 N = MODEL_RESOLUTION
 
@@ -51,3 +56,14 @@ def full_sketch() -> Sketch:
 def shoelace(poly: np.ndarray) -> float:
     x, y = poly[:, 0], poly[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def perfect_denoiser(x0: torch.Tensor, schedule):
+    """The exact noise prediction when every sample is x0: eps = (x_t - sqrt(abar_t) x0) / sqrt(1 - abar_t)."""
+    abar = schedule.alphas_cumprod
+
+    def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        a = abar[t].reshape(-1, *([1] * (x.dim() - 1)))
+        return (x - a.sqrt() * x0) / (1 - a).sqrt()
+
+    return eps

@@ -25,7 +25,7 @@ from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
 from recad_core.synth.generate import synth_model
 
-from helpers import box
+from helpers import box, perfect_denoiser
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -278,15 +278,14 @@ class ApartLayout(torch.nn.Module):
 
     def __init__(self, schedule, config):
         super().__init__()
-        self.schedule, self.config = schedule, config
-        n_max = config.n_max
-        x = np.linspace(-1, 1, 2 * n_max)
-        self.layout = torch.tensor([[x[2 * k], -0.1, -0.1, x[2 * k + 1], 0.1, 0.1] for k in range(n_max)],
-                                   dtype=torch.float32)
+        self.config = config
+        x = np.linspace(-1, 1, 2 * config.n_max)
+        layout = torch.tensor([[x[2 * k], -0.1, -0.1, x[2 * k + 1], 0.1, 0.1] for k in range(config.n_max)],
+                              dtype=torch.float32)
+        self.eps = perfect_denoiser(layout, schedule)
 
     def forward(self, coords, guide, timestep):
-        abar = self.schedule.alphas_cumprod[timestep].reshape(-1, 1, 1)
-        return (coords - abar.sqrt() * self.layout) / (1 - abar).sqrt()
+        return self.eps(coords, timestep)
 
 
 def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):

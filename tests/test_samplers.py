@@ -12,12 +12,14 @@ import torch
 
 from recad_core.bench import BASELINE, within_spread
 from recad_core.cli import main
-from recad_core.diffusion import load_schedule, make_sampler, sample, save_schedule, train_scheduler
+from recad_core.diffusion import load_schedule, make_sampler, sample, save_schedule, steer, train_scheduler
 from recad_core.options import Conditioning, Sampler, Sampling
 from recad_core.pipeline import RecadPipeline
 from recad_core.recad_json import dumps, save
 from recad_core.synth.generate import synth_model
 from recad_core.validity import check_part
+
+from helpers import perfect_denoiser
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -33,17 +35,6 @@ def bundled() -> RecadPipeline:
 
 def generators(n: int, seed: int) -> list[torch.Generator]:
     return [torch.Generator().manual_seed(seed + i) for i in range(n)]
-
-
-def perfect_denoiser(x0: torch.Tensor, schedule):
-    """The exact noise prediction when every sample is x0: eps = (x_t - sqrt(abar_t) x0) / sqrt(1 - abar_t)."""
-    abar = schedule.alphas_cumprod
-
-    def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        a = abar[t].reshape(-1, *([1] * (x.dim() - 1)))
-        return (x - a.sqrt() * x0) / (1 - a).sqrt()
-
-    return eps
 
 
 @pytest.mark.parametrize("kind", EVERY)
@@ -85,6 +76,20 @@ def test_every_sampler_lands_on_the_data_a_perfect_denoiser_describes(kind: Samp
     out = sample(perfect_denoiser(x0, schedule), x0.shape, generators(2, 0), kind=kind, steps=STEPS,
                  schedule=schedule)
     torch.testing.assert_close(out, x0, rtol=0, atol=last_noise(schedule))
+
+
+@pytest.mark.parametrize("kind", EVERY)
+def test_every_sampler_steered_to_other_data_lands_on_them(kind: Sampler):
+    """`steer` replaces each step's predicted clean sample, whatever the denoiser thinks."""
+    schedule = train_scheduler()
+    x0 = torch.linspace(-1, 1, 2 * 3 * 6).reshape(2, 3, 6)
+    believed = perfect_denoiser(x0, schedule)
+
+    def steered(x, t):
+        return steer(believed(x, t), x, t, schedule, lambda predicted: predicted.flip(-1))
+
+    out = sample(steered, x0.shape, generators(2, 0), kind=kind, steps=STEPS, schedule=schedule)
+    torch.testing.assert_close(out, x0.flip(-1), rtol=0, atol=last_noise(schedule))
 
 
 @pytest.mark.parametrize("kind", EVERY)

@@ -77,7 +77,7 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
     rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=settings.allow_pieces)
 
     def judge(_: int, generated: Generated) -> Verdict:
-        return rule.judge(generated.model, reason=generated.reason, redraw_invalid=True)
+        return rule.judge(generated.model, reason=generated.reason, redraw_invalid=True, solid=generated.solid)
 
     found, dropped, drawn = [], Counter(), 0
     for first in range(0, want, CHUNK):

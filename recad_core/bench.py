@@ -118,7 +118,7 @@ def _timed_draw(pipeline, count: int, seed: int, sampling: Sampling) -> tuple[di
     def judge(_: int, generated):
         nonlocal geometry
         t0 = time.perf_counter()
-        verdict = rule.judge(generated.model, reason=generated.reason)
+        verdict = rule.judge(generated.model, reason=generated.reason, solid=generated.solid)
         geometry += time.perf_counter() - t0
         return verdict
 

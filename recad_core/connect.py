@@ -1,4 +1,6 @@
-"""Where sampled union boxes are pulled into contact while they are denoised.
+"""Where a sampled part is made to hold together: its union boxes are pulled into contact
+while they are denoised, and, in retrieval mode, a part still in pieces takes other near
+training sketches where they join it.
 
 The box denoiser lays out a multi-extrusion part whose union boxes do not touch in about one
 sample in five (the real parts: one in twenty), and such a part can only fall into pieces.
@@ -10,18 +12,35 @@ across each gap are moved towards each other, `strength` of the way to an overla
 denoiser lays out the rest around it, and after the last step the pipeline closes what is
 left (strength 1). Samples whose union boxes already hold together are left exactly as they
 are.
+
+Boxes in contact are not enough: a sketch need not have material where its box meets the
+next one (a ring on a plate, a boss beside a rib). The retrieval decoder gives each sampled
+latent its nearest training sketch; `hold_together` looks, for a part that is in pieces, at
+each extrusion's next-nearest sketches (`SKETCH_CHOICES` in all), one extrusion at a time
+in the part's order, and keeps a swap that leaves the solid in fewer pieces. A part that is
+one piece with its nearest sketches keeps them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import replace
+
 import numpy as np
 import torch
 
-from .pieces import gaps_between, touch_groups, touching
+from manifold3d import Manifold
+
+from .model import CADModel, Extrusion
+from .pieces import gaps_between, piece_count, touch_groups, touching
+from .solid import Solid, combine, extrusion_prism
 
 #: The overlap (normalized units, the model spans 2) that a joined gap is pulled to: enough
 #: for the boxes to share a face area after the solid builder's snapping.
 MARGIN = 0.02
+#: How many of a latent's nearest training sketches (the nearest included) a part in pieces
+#: may choose from, per extrusion.
+SKETCH_CHOICES = 8
 
 
 def _bridges(lo: np.ndarray, hi: np.ndarray, unions: np.ndarray, margin: float) -> list[tuple[int, int]]:
@@ -60,3 +79,30 @@ def pull_together(x0: torch.Tensor, unions: torch.Tensor, movable: torch.Tensor,
             return x0
         (grad,) = torch.autograd.grad(energy, coords)
     return x0 - strength * grad * movable[..., None].to(x0.dtype)
+
+
+def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]]) -> tuple[CADModel, Solid]:
+    """`model` with extrusion i swapped for one of `alternatives(i)`, for each i in order,
+    wherever the swap leaves its solid in fewer pieces, until it is one piece (a model that
+    is one piece or does not build is left as it is), and its solid (`solid.build_solid`'s)."""
+    prisms: dict[int, tuple[Extrusion, Manifold]] = {}  # by id, holding the extrusion so the id stays its own
+
+    def built(extrusions: tuple[Extrusion, ...]) -> tuple[Solid, int | None]:
+        for e in extrusions:
+            if id(e) not in prisms:
+                prisms[id(e)] = (e, extrusion_prism(e))
+        solid = combine((prisms[id(e)][1] for e in extrusions), [e.box.op for e in extrusions])
+        return solid, (piece_count(solid.manifold) if solid.valid else None)
+
+    solid, count = built(model.extrusions)
+    for i in range(len(model.extrusions)):
+        if count is None or count <= 1:
+            break
+        for other in alternatives(i):
+            trial = model.extrusions[:i] + (other,) + model.extrusions[i + 1:]
+            trial_solid, fewer = built(trial)
+            if fewer is not None and fewer < count:
+                model, solid, count = replace(model, extrusions=trial), trial_solid, fewer
+                if count == 1:
+                    break
+    return model, solid

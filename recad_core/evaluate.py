@@ -7,7 +7,8 @@ model, sampled with trimesh from the checked mesh; each cloud normalized on its 
 distances; COV = share of references that are some generated cloud's nearest; MMD = mean
 over references of the nearest generated cloud's distance; JSD between the two sets' point
 counts on a 28^3 grid (`metrics.occupancy`); MMD and JSD are reported x100. Each of the runs
-draws a fresh subset of at most `n_ref` references (and `n_gen` generated models) and fresh
+draws a fresh subset of at most `n_ref` references (and `n_gen` generated models), from
+(seed, run, the set's name) alone so that adding a row changes no other, and fresh
 surface samples (model i of every set draws from (run, i), so a set against itself gives
 COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation. OnePiece is the
 share of a set's valid parts that are one connected solid (`pieces.piece_count` of the built
@@ -44,6 +45,7 @@ from __future__ import annotations
 
 import os
 import time
+import zlib
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -397,12 +399,18 @@ class Protocol:
                 "cov_mmd_search": (f"{self.candidates} best-estimated pairs per row and column, exact distances"
                                    if self.candidates else "exact (pruned by lower bounds)"),
                 "distance_field_nodes": f"{NODES}^3",
-                "sampling": "trimesh.sample.sample_surface on the STL read back; fresh samples and subsets each run",
+                "sampling": ("trimesh.sample.sample_surface on the STL read back; fresh samples each run; each "
+                             "set's subset drawn from (seed, run, CRC-32 of its name)"),
                 "unique_novel": "dedup.model_key: 6-bit boxes + direction + op + 32x32 raster, in order"}
 
 
-def _subset(rng: np.random.Generator, n: int, limit: int | None) -> np.ndarray:
-    return np.sort(rng.choice(n, limit, replace=False)) if limit is not None and n > limit else np.arange(n)
+def _subset(name: str, run: int, seed: int, n: int, limit: int | None) -> np.ndarray:
+    """Set `name`'s subset of `limit` of its n valid parts in run `run`, drawn from (seed, run,
+    the name's CRC-32) alone: a row's figures do not depend on the other sets in the table."""
+    if limit is None or n <= limit:
+        return np.arange(n)
+    rng = np.random.default_rng([seed, run, zlib.crc32(name.encode("utf-8"))])
+    return np.sort(rng.choice(n, limit, replace=False))
 
 
 def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
@@ -425,20 +433,19 @@ def evaluate(methods: Sequence[EvalSet], references: Sequence[EvalSet], protocol
     """One table per reference set, a row per method with its per-run values. A method's
     clouds of a run (and their fields) serve every reference."""
     say = progress or (lambda _: None)
-    rng = np.random.default_rng(protocol.seed)
     runs: dict[tuple[str, str], list[dict]] = {}
     ref_seconds = {ref.name: 0.0 for ref in references}
     for run in range(protocol.runs):
         refs = []
         for reference in references:
             clock = time.perf_counter()
-            idx = _subset(rng, reference.valid, protocol.n_ref)
+            idx = _subset(reference.name, run, protocol.seed, reference.valid, protocol.n_ref)
             points = sample_clouds([reference.meshes[i] for i in idx], protocol.points, run, protocol.center)
             refs.append((reference, Clouds(points, protocol.device), occupancy(points)))
             ref_seconds[reference.name] += time.perf_counter() - clock
         for method in methods:
             clock = time.perf_counter()
-            idx = _subset(rng, method.valid, protocol.n_gen)
+            idx = _subset(method.name, run, protocol.seed, method.valid, protocol.n_gen)
             points = sample_clouds([method.meshes[i] for i in idx], protocol.points, run, protocol.center)
             sampled = time.perf_counter() - clock
             gen = Clouds(points, protocol.device)

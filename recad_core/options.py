@@ -88,7 +88,9 @@ class Sampling:
     `device` is where the networks run (a pipeline is loaded there). A candidate that falls
     into pieces is drawn again (`pieces.PieceRule`) unless `allow_pieces`, up to
     `max_candidates` per model. `connect` (0 to 1) is how far each box sampling step pulls
-    union boxes that do not touch towards each other (`connect.pull_together`)."""
+    union boxes that do not touch towards each other (`connect.pull_together`); above 0, a
+    part in pieces in retrieval mode also takes other near sketches that join it
+    (`connect.hold_together`)."""
 
     steps: int = defaults.STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)

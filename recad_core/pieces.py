@@ -19,7 +19,7 @@ from manifold3d import Manifold, Mesh
 from .boxes import ExtrusionBox, Op
 from .model import CADModel, Extrusion
 from .sketch import Sketch
-from .solid import GRID, build_solid, unit_cross_section
+from .solid import GRID, Solid, build_solid, unit_cross_section
 from .validity import CHECK_FORMAT, check_part
 
 #: A sketch reaches a side of its face when its material comes this close (unit-square units).
@@ -189,7 +189,7 @@ class PieceRule:
         return (PIECES, f"{count} pieces") if count > 1 else None
 
     def judge(self, model: CADModel | None, *, reason: str | None = None, fmt: str = CHECK_FORMAT,
-              denormalize: bool = False, redraw_invalid: bool = False) -> Verdict:
+              denormalize: bool = False, redraw_invalid: bool = False, solid: Solid | None = None) -> Verdict:
         """The verdict on one sampled candidate (`reason` says why there is no model): kept
         as (model, checked part) when it is a valid part that the rule accepts; drawn again
         when it is in pieces or leaves a given box unfilled, and, with `redraw_invalid`,
@@ -199,7 +199,7 @@ class PieceRule:
         problem = self.sketch_problem(model)
         if problem:
             return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-        checked = check_part(model, fmt=fmt, denormalize=denormalize)
+        checked = check_part(model, fmt=fmt, denormalize=denormalize, solid=solid)
         if not checked.valid:
             return Verdict(reason=checked.reason, detail=checked.detail, redraw=redraw_invalid)
         problem = self.solid_problem(checked.solid.manifold)

@@ -35,7 +35,7 @@ from . import defaults
 from . import encoding as enc
 from .boxes import Direction, Op
 from .bundled import INDEX_FILE, installed_folder
-from .connect import pull_together
+from .connect import SKETCH_CHOICES, hold_together, pull_together
 from .diffusion import load_schedule, sample, save_schedule, steer, train_scheduler
 from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
@@ -45,6 +45,7 @@ from .pieces import Verdict, fit_to_sketch
 from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
+from .solid import Solid
 
 #: The version of the layout a saved pipeline's index (bundled.INDEX_FILE) describes.
 FORMAT = "recad-pipeline"
@@ -60,10 +61,12 @@ MIN_BOX_SIZE = 0.01
 
 @dataclass(frozen=True)
 class Generated:
-    """One generated model, or why there is none."""
+    """One generated model, or why there is none; `solid` is its built solid where sampling
+    built it (`connect.hold_together`), so that checking it need not build it again."""
 
     model: CADModel | None
     reason: str | None = None
+    solid: Solid | None = None
 
 
 @dataclass
@@ -248,7 +251,7 @@ class RecadPipeline:
         """Sketches of latents (K, 3, 4, 4): the nearest training sketch, or the decoded raster
         (None where it is empty)."""
         if Mode(mode) is Mode.RETRIEVAL:
-            return [self.retrieval.sketch(int(i)) for i in self.retrieval.nearest(latents)]
+            return [self.retrieval.sketch(int(i)) for i in self.retrieval.nearest(latents)[:, 0]]
         from .models.sketch_vae import decode_raster
 
         rasters = decode_raster(self.vae, latents.to(self.device)).cpu().numpy()
@@ -378,8 +381,12 @@ class RecadPipeline:
             mask = torch.as_tensor(known)[..., None, None, None]
         latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known_latents, mask)
         clock = self._lap("sketches", clock)
-        sketches = self.decode_sketches(latents.reshape(-1, 3, 4, 4), sampling.mode)
-        out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[b * self.n_max:(b + 1) * self.n_max],
+        flat = latents.reshape(-1, 3, 4, 4)
+        sketches = self.decode_sketches(flat, sampling.mode)
+        choices = (self.retrieval.nearest(flat, SKETCH_CHOICES)[:, 1:].tolist()
+                   if sampling.connect > 0 and Mode(sampling.mode) is Mode.RETRIEVAL else [[]] * len(flat))
+        rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
+        out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[rows[b]], choices[rows[b]],
                               sources[b], given, conditioning.normalization, seed, i, candidate)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
@@ -390,21 +397,25 @@ class RecadPipeline:
         self.timings[stage] += now - since
         return now
 
-    def _assemble(self, coords, guide, sketches, source, given, normalization, seed, index, candidate) -> Generated:
+    def _assemble(self, coords, guide, sketches, choices, source, given, normalization, seed, index,
+                  candidate) -> Generated:
         """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
         when box-conditional) keep their order and values; each sampled item takes the first of
         its slots (the others are padding copies) with a usable box and sketch, the box fitted to
         the sketch; two sampled items that came out as the same box are one. Sampled items
-        follow, unions first."""
-        extrusions = []
+        follow, unions first. A model in pieces may take other retrieved sketches (`choices`:
+        each slot's next-nearest database entries) where they join it (`connect.hold_together`)."""
+        extrusions, slots = [], []
         for i, item in enumerate(given):
             if isinstance(item, Extrusion):
                 extrusions.append(item)
+                slots.append(None)
                 continue
             slot = source.index(i)
             if sketches[slot] is None:
                 return Generated(None, "empty sketch")
             extrusions.append(Extrusion(item, sketches[slot]))
+            slots.append(slot)
         chosen = []
         for i in sorted(set(source) - set(range(len(given)))):
             for slot in (s for s, src in enumerate(source) if src == i):
@@ -420,12 +431,29 @@ class RecadPipeline:
         new = [chosen[k] for k in kept]
         new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
         extrusions += [extrusion for _, extrusion in new]
+        slots += [slot for slot, _ in new]
         if given and isinstance(given[0], Extrusion) and not new:
             return Generated(None, "nothing added")
         if not extrusions or extrusions[0].box.op is not Op.UNION:
             return Generated(None, "no union box")
+
+        def alternatives(e: int) -> list[Extrusion]:
+            slot = slots[e]
+            if slot is None:
+                return []
+            others = [self.retrieval.sketch(j) for j in choices[slot]]
+            if e < len(given):
+                return [Extrusion(given[e], sketch) for sketch in others]
+            box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
+            fitted = (fit_to_sketch(box, sketch, MIN_BOX_SIZE) for sketch in others)
+            return [x for x in fitted if x is not None]
+
         provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
-        return Generated(CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}"))
+        model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}")
+        if len(extrusions) < 2 or not any(choices):
+            return Generated(model)
+        model, solid = hold_together(model, alternatives)
+        return Generated(model, solid=solid)
 
     # --- interpolation ------------------------------------------------------------------
 

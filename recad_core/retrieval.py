@@ -43,9 +43,11 @@ class SketchRetrieval:
     def __len__(self) -> int:
         return len(self._entries)
 
-    def nearest(self, latents: torch.Tensor) -> torch.Tensor:
-        """Index of the nearest database latent for each row of `latents` (K, 48)."""
-        return torch.cdist(latents.float().reshape(len(latents), -1), self.latents).argmin(dim=1)
+    def nearest(self, latents: torch.Tensor, k: int = 1) -> torch.Tensor:
+        """Indices (K, k) of the k nearest database latents to each row of `latents` (K, 48),
+        nearest first."""
+        distances = torch.cdist(latents.float().reshape(len(latents), -1), self.latents)
+        return distances.topk(min(k, len(self)), dim=1, largest=False).indices
 
     def sketch(self, index: int) -> Sketch:
         """Entry `index` as a Sketch (parsed on first use); a malformed entry is a RecadFileError."""

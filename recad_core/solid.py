@@ -30,6 +30,7 @@ tolerance tells merged from apart there, and `validity.check_part` reports them.
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,16 +169,21 @@ def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
     [-1, 1]^3, where Clipper2 and manifold3d do not raise. (Clipper2's error for in-memory
     input, a RuntimeError "Values exceed permitted range", needs coordinates beyond 4.6e10;
     manifold3d reports through `status()`; OpenCV's contour calls only see uint8 images.)"""
+    return combine((extrusion_prism(ext, source) for ext in model.extrusions), [ext.box.op for ext in model.extrusions])
+
+
+def combine(prisms: Iterable[Manifold], ops: Sequence[Op]) -> Solid:
+    """The extrusions' prisms (`extrusion_prism`, taken one at a time) combined by their ops in
+    order, as `build_solid` does; for callers that rebuild a model with one extrusion changed."""
     result: Manifold | None = None
-    for i, ext in enumerate(model.extrusions):
-        prism = extrusion_prism(ext, source)
+    for i, (prism, op) in enumerate(zip(prisms, ops)):
         if prism.is_empty():
             return Solid(None, "empty sketch", f"extrusion {i}")
-        if ext.box.op is Op.UNION:
+        if op is Op.UNION:
             result = prism if result is None else result + prism
         else:
             result = result - prism
         reason = _problem(result)
         if reason:
-            return Solid(None, reason, f"after extrusion {i} ({ext.box.op.value})")
+            return Solid(None, reason, f"after extrusion {i} ({op.value})")
     return Solid(result)

@@ -92,10 +92,12 @@ def read_back(data: bytes, fmt: str) -> tuple[trimesh.Trimesh | None, tuple[str,
 
 
 def check_part(model: CADModel, *, fmt: str = CHECK_FORMAT, denormalize: bool = False,
-               transform: np.ndarray | None = None, source: LoopSource = LoopSource.AUTO) -> Checked:
-    """Build the model, export it as `fmt` (in source units with `denormalize`, then moved
-    by a 4x4 `transform`, e.g. a Blender object's world matrix) and check what reads back."""
-    solid = build_solid(model, source)
+               transform: np.ndarray | None = None, source: LoopSource = LoopSource.AUTO,
+               solid: Solid | None = None) -> Checked:
+    """Build the model (unless `solid` is its `build_solid(model, source)` already), export it
+    as `fmt` (in source units with `denormalize`, then moved by a 4x4 `transform`, e.g. a
+    Blender object's world matrix) and check what reads back."""
+    solid = solid if solid is not None else build_solid(model, source)
     if not solid.valid:
         return Checked(solid, reason=solid.reason, detail=solid.detail)
     mesh = to_trimesh(solid.manifold, model.normalization if denormalize else None)

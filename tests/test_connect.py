@@ -1,14 +1,22 @@
-"""Pulling sampled union boxes into contact: only the gaps between union groups close, along
-the shortest bridges, and a layout that already holds together is left as it is."""
+"""Making a sampled part hold together: pulling union boxes into contact (only the gaps
+between union groups close, along the shortest bridges, and a layout that already holds
+together is left as it is), and swapping in other near sketches where they join a part in
+pieces."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from recad_core.boxes import Direction, ExtrusionBox, Op
-from recad_core.connect import MARGIN, pull_together
-from recad_core.pieces import union_groups
+from recad_core.connect import MARGIN, hold_together, pull_together
+from recad_core.model import Extrusion
+from recad_core.pieces import piece_count, union_groups
+from recad_core.solid import build_solid
+from recad_core.sketch import Sketch
+
+from helpers import N, box, full_raster, full_sketch, model_of
 
 
 def boxes_of(x0: torch.Tensor, ops: list[Op]) -> list[ExtrusionBox]:
@@ -64,3 +72,49 @@ def test_a_slot_that_is_not_movable_stays_and_the_other_comes_all_the_way():
                      movable=[False, True])
     assert torch.equal(out[0], x0[0, 0])
     assert torch.allclose(out[1, 0], torch.tensor(0.2 - 0.5 * (0.4 + MARGIN)), atol=1e-6)
+
+
+# Two union boxes that overlap on x in [-0.1, 0.1]; a sketch filling the left half of the
+# first box's face (x in [-1, -0.45]) leaves the part in two pieces.
+LEFT, RIGHT = box(hi=(0.1, 1, 1)), box(lo=(-0.1, -1, -1))
+
+
+def left_part(share: float) -> Sketch:
+    raster = np.zeros((N, N), bool)
+    raster[:, : int(N * share)] = True
+    return Sketch(raster)
+
+
+def test_a_part_in_pieces_takes_the_nearest_other_sketch_that_joins_it():
+    part = model_of((LEFT, left_part(0.5)), (RIGHT, full_sketch()))
+    offered = {0: [Extrusion(LEFT, left_part(0.75)), Extrusion(LEFT, full_sketch()), Extrusion(LEFT, left_part(0.99))]}
+    joined, solid = hold_together(part, lambda i: offered.get(i, []))
+    assert piece_count(build_solid(part).manifold) == 2 and piece_count(solid.manifold) == 1
+    assert solid.volume == build_solid(joined).volume  # the returned solid is the joined part's
+    assert np.array_equal(joined.extrusions[0].sketch.raster, full_raster())  # 0.75 does not reach; 0.99 is later
+    assert joined.extrusions[1] is part.extrusions[1]
+
+
+def test_a_part_that_is_one_piece_keeps_its_sketches():
+    part = model_of((LEFT, full_sketch()), (RIGHT, full_sketch()))
+
+    def never(i: int) -> list[Extrusion]:
+        raise AssertionError("a one-piece part needs no other sketches")
+
+    kept, solid = hold_together(part, never)
+    assert kept is part and solid.volume == build_solid(part).volume
+
+
+def test_swaps_that_do_not_join_pieces_are_not_taken():
+    part = model_of((LEFT, left_part(0.5)), (RIGHT, full_sketch()))
+    kept, solid = hold_together(part, lambda i: [Extrusion(LEFT, left_part(0.25))] if i == 0 else [])
+    assert kept is part and piece_count(solid.manifold) == 2
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_retrieval_gives_the_nearest_sketches_nearest_first(k):
+    from recad_core.retrieval import SketchRetrieval
+
+    database = torch.tensor([[0.0], [3.0], [1.0], [10.0]])
+    retrieval = SketchRetrieval(database, [full_sketch().to_dict()] * 4)
+    assert retrieval.nearest(torch.tensor([[0.9], [9.0]]), k).tolist() == [[2, 0, 1][:k], [3, 1, 2][:k]]

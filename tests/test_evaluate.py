@@ -127,6 +127,16 @@ def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts, one_torch
     assert result["protocol"]["normalization"] == "divided by max |p| (not centred)"
 
 
+def test_a_rows_figures_do_not_depend_on_the_other_rows_of_the_table(parts, one_torch_thread):
+    gen, other, ref = models_set("gen", parts[:12]), models_set("other", parts[12:20]), models_set("ref", parts[20:])
+    protocol = Protocol(points=POINTS, runs=2, n_ref=6, n_gen=5)
+    alone = evaluate([gen], [ref], protocol)["tables"][0]["rows"][0]
+    beside = evaluate([other, gen], [ref], protocol)["tables"][0]["rows"][1]
+    assert [(r["COV"], r["MMD"], r["JSD"]) for r in alone["runs"]] == [(r["COV"], r["MMD"], r["JSD"])
+                                                                      for r in beside["runs"]]
+    assert alone["runs"][0]["MMD"] != alone["runs"][1]["MMD"]  # each run draws its own subsets
+
+
 def test_a_generate_folder_counts_valid_against_its_summary(tmp_path, parts):
     for i, m in enumerate(parts[:4]):
         save(m, tmp_path / f"{i}.recad.json")

@@ -190,7 +190,8 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
         nonlocal geometry
         model = None if generated.model is None else replace(generated.model, id=str(i))
         t0 = time.perf_counter()
-        verdict = rule.judge(model, reason=generated.reason, fmt=check_fmt, denormalize=conditioning.denormalize)
+        verdict = rule.judge(model, reason=generated.reason, fmt=check_fmt, denormalize=conditioning.denormalize,
+                             solid=generated.solid)
         geometry += time.perf_counter() - t0
         return verdict
 

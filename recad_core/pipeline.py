@@ -41,7 +41,7 @@ from .errors import RecadFileError, ValidationError
 from .fileio import write_atomic
 from .model import CADModel, Extrusion, Normalization
 from .options import Conditioning, Mode, Sampling
-from .pieces import Verdict, fit_to_sketch
+from .pieces import Verdict, fills_face, fit_to_sketch
 from .recad_json import read_json
 from .retrieval import SketchRetrieval
 from .sketch import Sketch
@@ -442,8 +442,8 @@ class RecadPipeline:
             if slot is None:
                 return []
             others = [self.retrieval.sketch(j) for j in choices[slot]]
-            if e < len(given):
-                return [Extrusion(given[e], sketch) for sketch in others]
+            if e < len(given):  # a given box: only sketches that fill it (`PieceRule`)
+                return [Extrusion(given[e], sketch) for sketch in others if fills_face(sketch)]
             box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
             fitted = (fit_to_sketch(box, sketch, MIN_BOX_SIZE) for sketch in others)
             return [x for x in fitted if x is not None]

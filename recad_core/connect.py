@@ -17,8 +17,8 @@ Boxes in contact are not enough: a sketch need not have material where its box m
 next one (a ring on a plate, a boss beside a rib). The retrieval decoder gives each sampled
 latent its nearest training sketch; `hold_together` looks, for a part that is in pieces, at
 each extrusion's next-nearest sketches (`SKETCH_CHOICES` in all), one extrusion at a time
-in the part's order, and keeps a swap that leaves the solid in fewer pieces. A part that is
-one piece with its nearest sketches keeps them.
+in the part's order, and keeps a swap that leaves the solid in fewer pieces and a valid
+part. A part that is one piece with its nearest sketches keeps them.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from manifold3d import Manifold
 from .model import CADModel, Extrusion
 from .pieces import gaps_between, piece_count, touch_groups, touching
 from .solid import Solid, combine, extrusion_prism
+from .validity import check_part
 
 #: The overlap (normalized units, the model spans 2) that a joined gap is pulled to: enough
 #: for the boxes to share a face area after the solid builder's snapping.
@@ -83,8 +84,10 @@ def pull_together(x0: torch.Tensor, unions: torch.Tensor, movable: torch.Tensor,
 
 def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]]) -> tuple[CADModel, Solid]:
     """`model` with extrusion i swapped for one of `alternatives(i)`, for each i in order,
-    wherever the swap leaves its solid in fewer pieces, until it is one piece (a model that
-    is one piece or does not build is left as it is), and its solid (`solid.build_solid`'s)."""
+    wherever the swap leaves its solid in fewer pieces and a valid part (`validity.check_part`:
+    solids that touch along an edge only count as one piece but are not), until it is one
+    piece (a model that is one piece or does not build is left as it is), and its solid
+    (`solid.build_solid`'s)."""
     prisms: dict[int, tuple[Extrusion, Manifold]] = {}  # by id, holding the extrusion so the id stays its own
 
     def built(extrusions: tuple[Extrusion, ...]) -> tuple[Solid, int | None]:
@@ -101,8 +104,11 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
         for other in alternatives(i):
             trial = model.extrusions[:i] + (other,) + model.extrusions[i + 1:]
             trial_solid, fewer = built(trial)
-            if fewer is not None and fewer < count:
-                model, solid, count = replace(model, extrusions=trial), trial_solid, fewer
+            if fewer is None or fewer >= count:
+                continue
+            swapped = replace(model, extrusions=trial)
+            if check_part(swapped, solid=trial_solid).valid:
+                model, solid, count = swapped, trial_solid, fewer
                 if count == 1:
                     break
     return model, solid

@@ -5,6 +5,8 @@ pieces."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -14,6 +16,7 @@ from recad_core.connect import MARGIN, hold_together, pull_together
 from recad_core.model import Extrusion
 from recad_core.pieces import piece_count, union_groups
 from recad_core.solid import build_solid
+from recad_core.validity import check_part
 from recad_core.sketch import Sketch
 
 from helpers import N, box, full_raster, full_sketch, model_of
@@ -118,3 +121,21 @@ def test_retrieval_gives_the_nearest_sketches_nearest_first(k):
     database = torch.tensor([[0.0], [3.0], [1.0], [10.0]])
     retrieval = SketchRetrieval(database, [full_sketch().to_dict()] * 4)
     assert retrieval.nearest(torch.tensor([[0.9], [9.0]]), k).tolist() == [[2, 0, 1][:k], [3, 1, 2][:k]]
+
+
+def test_a_swap_is_kept_only_when_the_part_passes_the_validity_check(monkeypatch):
+    """Solids that meet along an edge only can count as one piece and still fail the check."""
+    import recad_core.connect as connect
+
+    part = model_of((LEFT, left_part(0.5)), (RIGHT, full_sketch()))
+    full, wide = Extrusion(LEFT, full_sketch()), Extrusion(LEFT, left_part(0.9))
+    seen = []
+
+    def check(model, **kw):
+        seen.append(model.extrusions[0])
+        return replace(check_part(model, **kw), reason="non-manifold edges") if model.extrusions[0] is full \
+            else check_part(model, **kw)
+
+    monkeypatch.setattr(connect, "check_part", check)
+    joined, solid = hold_together(part, lambda i: [full, wide] if i == 0 else [])
+    assert seen == [full, wide] and joined.extrusions[0] is wide and piece_count(solid.manifold) == 1

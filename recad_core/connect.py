@@ -28,7 +28,6 @@ from dataclasses import replace
 
 import numpy as np
 import torch
-
 from manifold3d import Manifold
 
 from .model import CADModel, Extrusion

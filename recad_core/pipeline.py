@@ -381,16 +381,23 @@ class RecadPipeline:
             mask = torch.as_tensor(known)[..., None, None, None]
         latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known_latents, mask)
         clock = self._lap("sketches", clock)
-        flat = latents.reshape(-1, 3, 4, 4)
-        sketches = self.decode_sketches(flat, sampling.mode)
-        choices = (self.retrieval.nearest(flat, SKETCH_CHOICES)[:, 1:].tolist()
-                   if sampling.connect > 0 and Mode(sampling.mode) is Mode.RETRIEVAL else [[]] * len(flat))
+        sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
         rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
         out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[rows[b]], choices[rows[b]],
                               sources[b], given, conditioning.normalization, seed, i, candidate)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
+
+    def _sketches_and_choices(self, latents: torch.Tensor,
+                              sampling: Sampling) -> tuple[list[Sketch | None], list[list[int]]]:
+        """Each latent's sketch (`decode_sketches`) and, where a part in pieces may take others
+        (retrieval mode with `connect`), the database indices of its next-nearest ones, from
+        one search."""
+        if sampling.connect == 0 or Mode(sampling.mode) is not Mode.RETRIEVAL:
+            return self.decode_sketches(latents, sampling.mode), [[]] * len(latents)
+        ranked = self.retrieval.nearest(latents, SKETCH_CHOICES).tolist()
+        return [self.retrieval.sketch(r[0]) for r in ranked], [r[1:] for r in ranked]
 
     def _lap(self, stage: str, since: float) -> float:
         now = time.perf_counter()

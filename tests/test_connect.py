@@ -15,9 +15,9 @@ from recad_core.boxes import Direction, ExtrusionBox, Op
 from recad_core.connect import MARGIN, hold_together, pull_together
 from recad_core.model import Extrusion
 from recad_core.pieces import piece_count, union_groups
+from recad_core.sketch import Sketch
 from recad_core.solid import build_solid
 from recad_core.validity import check_part
-from recad_core.sketch import Sketch
 
 from helpers import N, box, full_raster, full_sketch, model_of
 

@@ -3,7 +3,7 @@
 
 Padding follows the paper's supplement: a model with fewer than N_max extrusions fills the
 spare slots with copies of randomly chosen extrusions of its own, so the set is always full
-and has no "empty" token; after sampling, copies are collapsed again (`collapse_duplicates`).
+and has no "empty" token; after sampling, copies are grouped again (`copy_groups`).
 Sets carry no order for the networks (training shuffles slots); the pipeline builds sampled
 extrusions unions first, then subtracts.
 """
@@ -65,16 +65,21 @@ def encode_model(model: CADModel, n_max: int, rng: np.random.Generator) -> dict[
     }
 
 
-def collapse_duplicates(coords: np.ndarray, guide: np.ndarray, tolerance: float) -> list[int]:
-    """Slot indices to keep: a slot whose box (and op/direction) repeats an earlier kept one
-    within `tolerance` (max abs coordinate difference) is a padding copy."""
-    keep: list[int] = []
+def copy_groups(coords: np.ndarray, guide: np.ndarray, tolerance: float) -> list[list[int]]:
+    """Slots grouped as one box and its padding copies: a slot joins the first group whose
+    first slot has its direction and op and corners within `tolerance` (max abs coordinate
+    difference). Groups come largest first (the boxes most slots agree on), ties in slot order."""
+    groups: list[list[int]] = []
     for i in range(len(coords)):
-        if not any(np.abs(coords[i] - coords[j]).max() <= tolerance and
-                   np.argmax(guide[i][:3]) == np.argmax(guide[j][:3]) and
-                   np.argmax(guide[i][3:]) == np.argmax(guide[j][3:]) for j in keep):
-            keep.append(i)
-    return keep
+        for group in groups:
+            j = group[0]
+            if (np.abs(coords[i] - coords[j]).max() <= tolerance and np.argmax(guide[i][:3]) == np.argmax(guide[j][:3])
+                    and np.argmax(guide[i][3:]) == np.argmax(guide[j][3:])):
+                group.append(i)
+                break
+        else:
+            groups.append([i])
+    return sorted(groups, key=len, reverse=True)
 
 
 def decode_box(coords: np.ndarray, guide: np.ndarray, min_size: float) -> ExtrusionBox | None:

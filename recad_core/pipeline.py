@@ -6,8 +6,8 @@ interpolation.
 Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the latent
 sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
 default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
-decoded raster's contours (`Mode.CONTOUR`). A model's padding copies are collapsed, and
-its Booleans are built unions first, then subtracts. A sampled box is fitted to its
+decoded raster's contours (`Mode.CONTOUR`). A set's slots are grouped into boxes and their
+padding copies (`take_slots`), and its Booleans are built unions first, then subtracts. A sampled box is fitted to its
 sketch's material (`pieces.fit_to_sketch`), so a saved box is the extrusion's true extent.
 
 Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
@@ -27,6 +27,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -81,6 +82,8 @@ class Drawn:
     dropped: Counter = field(default_factory=Counter)
 
 
+T = TypeVar("T")
+
 #: judge(model index, candidate) -> Verdict
 Judge = Callable[[int, Generated], Verdict]
 
@@ -88,6 +91,30 @@ Judge = Callable[[int, Generated], Verdict]
 def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
     """The noise stream of candidate `candidate` of model `index`."""
     return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
+
+
+def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given: int,
+               make: Callable[[int], T | None]) -> list[tuple[int, T]]:
+    """The slots one sampled set's new items (source >= n_given) are built from, and what
+    `make` built of each. The networks cannot tell an item's padding copies from other items
+    of its direction and op, so the new items' slots are grouped into boxes and their copies
+    (`encoding.copy_groups`), and each new item of a kind takes one of that kind's groups,
+    largest first: the first of its slots that `make` builds something of. Fewer groups than
+    items give fewer extrusions."""
+    wanted = Counter(enc.guidance_of(guide[slot]) for slot in {source.index(i) for i in source if i >= n_given})
+    slots = [slot for slot, i in enumerate(source) if i >= n_given]
+    taken = []
+    for group in enc.copy_groups(coords[slots], guide[slots], enc.DUPLICATE_TOLERANCE):
+        kind = enc.guidance_of(guide[slots[group[0]]])
+        if wanted[kind] == 0:
+            continue
+        for slot in (slots[row] for row in group):
+            made = make(slot)
+            if made is not None:
+                taken.append((slot, made))
+                wanted[kind] -= 1
+                break
+    return taken
 
 
 def _load_part(cls, folder: Path):
@@ -209,15 +236,24 @@ class RecadPipeline:
 
     def _sample_coords(self, guide: torch.Tensor, sources: list[list[int]], sampling: Sampling,
                        generators: list[torch.Generator], known: torch.Tensor | None = None,
-                       mask: torch.Tensor | None = None) -> torch.Tensor:
+                       mask: torch.Tensor | None = None, n_given: int = 0) -> torch.Tensor:
         """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
-        `_assemble` takes (each item's first) are pulled into contact as they are denoised."""
-        first = torch.as_tensor([[src.index(i) == slot for slot, i in enumerate(src)] for src in sources])
-        unions = first & (guide[..., 3 + enc.OPS.index(Op.UNION)] > 0.5)
-        movable = ~mask[..., 0] if mask is not None else torch.ones_like(unions)
+        `_assemble` takes of the boxes predicted so far (`take_slots`), and each given item's
+        first slot, are pulled into contact as they are denoised."""
+        guides = guide.numpy()
+        movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
+
+        def unions(x0: torch.Tensor) -> torch.Tensor:
+            taken = torch.zeros(guide.shape[:2], dtype=torch.bool)
+            for b, source in enumerate(sources):
+                slots = [source.index(i) for i in range(n_given)]
+                slots += [slot for slot, _ in take_slots(x0[b].numpy(), guides[b], source, n_given, lambda s: s)]
+                for slot in slots:
+                    taken[b, slot] = bool(guides[b, slot, 3 + enc.OPS.index(Op.UNION)] > 0.5)
+            return taken
 
         def connected(x0):
-            return pull_together(x0, unions, movable, strength=sampling.connect)
+            return pull_together(x0, unions(x0), movable, strength=sampling.connect)
 
         def eps(x, t):
             e = self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
@@ -225,7 +261,9 @@ class RecadPipeline:
 
         coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
                         steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
-        return pull_together(coords, unions, movable, strength=1.0) if sampling.connect > 0 else coords
+        if sampling.connect == 0:
+            return coords
+        return pull_together(coords, unions(coords), movable, strength=1.0)
 
     def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
                         known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -367,8 +405,7 @@ class RecadPipeline:
         else:
             mask = torch.as_tensor(known)[..., None] if fixed else None
             coords = self._sample_coords(guide, sources, sampling, generators,
-                                         torch.as_tensor(known_coords) if fixed else None,
-                                         mask)
+                                         torch.as_tensor(known_coords) if fixed else None, mask, len(fixed))
         clock = self._lap("boxes", clock)
         known_latents = mask = None
         if fixed:
@@ -407,11 +444,11 @@ class RecadPipeline:
     def _assemble(self, coords, guide, sketches, choices, source, given, normalization, seed, index,
                   candidate) -> Generated:
         """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
-        when box-conditional) keep their order and values; each sampled item takes the first of
-        its slots (the others are padding copies) with a usable box and sketch, the box fitted to
-        the sketch; two sampled items that came out as the same box are one. Sampled items
-        follow, unions first. A model in pieces may take other retrieved sketches (`choices`:
-        each slot's next-nearest database entries) where they join it (`connect.hold_together`)."""
+        when box-conditional) keep their order and values; the sampled items take their slots by
+        `take_slots`, the first with a usable box and sketch, the box fitted to the sketch.
+        Sampled items follow, unions first. A model in pieces may take other retrieved sketches
+        (`choices`: each slot's next-nearest database entries) where they join it
+        (`connect.hold_together`)."""
         extrusions, slots = [], []
         for i, item in enumerate(given):
             if isinstance(item, Extrusion):
@@ -423,19 +460,13 @@ class RecadPipeline:
                 return Generated(None, "empty sketch")
             extrusions.append(Extrusion(item, sketches[slot]))
             slots.append(slot)
-        chosen = []
-        for i in sorted(set(source) - set(range(len(given)))):
-            for slot in (s for s, src in enumerate(source) if src == i):
-                box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
-                usable = box is not None and sketches[slot] is not None
-                fitted = fit_to_sketch(box, sketches[slot], MIN_BOX_SIZE) if usable else None
-                if fitted is not None:
-                    chosen.append((slot, fitted))
-                    break
-        kept = enc.collapse_duplicates(np.array([coords[s] for s, _ in chosen]).reshape(-1, enc.COORDS),
-                                       np.array([guide[s] for s, _ in chosen]).reshape(-1, enc.GUIDES),
-                                       enc.DUPLICATE_TOLERANCE)
-        new = [chosen[k] for k in kept]
+
+        def fitted(slot: int) -> Extrusion | None:
+            box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
+            usable = box is not None and sketches[slot] is not None
+            return fit_to_sketch(box, sketches[slot], MIN_BOX_SIZE) if usable else None
+
+        new = take_slots(coords, guide, source, len(given), fitted)
         new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
         extrusions += [extrusion for _, extrusion in new]
         slots += [slot for slot, _ in new]

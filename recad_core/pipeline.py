@@ -7,8 +7,9 @@ Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the 
 sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
 default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
 decoded raster's contours (`Mode.CONTOUR`). A set's slots are grouped into boxes and their
-padding copies (`take_slots`), and its Booleans are built unions first, then subtracts. A sampled box is fitted to its
-sketch's material (`pieces.fit_to_sketch`), so a saved box is the extrusion's true extent.
+padding copies (`take_slots`), and its Booleans are built unions first, then subtracts. A
+sampled box is fitted to its sketch's material (`pieces.fit_to_sketch`), so a saved box is
+the extrusion's true extent.
 
 Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
 

@@ -20,7 +20,7 @@ from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
 from recad_core.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
-from recad_core.pipeline import INDEX_FILE, RecadPipeline
+from recad_core.pipeline import INDEX_FILE, RecadPipeline, take_slots
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
 from recad_core.synth.generate import synth_model
@@ -322,23 +322,17 @@ Z_UNION, X_SUBTRACT = (Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)
 def test_two_items_of_one_kind_take_two_different_boxes_even_where_their_first_slots_are_copies():
     """The networks see two z-union items as four z-union slots; the part has the two boxes
     among them, whichever item's slot they came out in."""
-    from recad_core.pipeline import take_slots
-
     coords, guide = _slots((PLATE, Z_UNION), (PLATE, Z_UNION), (PLATE, Z_UNION), (BOSS, Z_UNION))
     taken = take_slots(coords, guide, [0, 1, 0, 1], 0, lambda slot: slot)
     assert [slot for slot, _ in taken] == [0, 3]
 
 
 def test_an_item_takes_the_box_most_of_its_slots_agree_on():
-    from recad_core.pipeline import take_slots
-
     coords, guide = _slots((BOSS, Z_UNION), (PLATE, Z_UNION), (PLATE, Z_UNION), (RIB, Z_UNION))
     assert [slot for slot, _ in take_slots(coords, guide, [0, 0, 0, 0], 0, lambda slot: slot)] == [1]
 
 
 def test_each_kind_is_taken_from_its_own_slots_and_an_unusable_box_gives_way_to_the_next():
-    from recad_core.pipeline import take_slots
-
     coords, guide = _slots((PLATE, Z_UNION), (PLATE, Z_UNION), (BOSS, Z_UNION), (RIB, X_SUBTRACT))
     unusable = {0, 1}  # the plate's slots cannot be built: the boss is the union item's box
     taken = take_slots(coords, guide, [0, 0, 0, 1], 0, lambda slot: None if slot in unusable else f"built {slot}")
@@ -346,7 +340,5 @@ def test_each_kind_is_taken_from_its_own_slots_and_an_unusable_box_gives_way_to_
 
 
 def test_given_items_keep_their_slots_and_only_new_items_are_taken():
-    from recad_core.pipeline import take_slots
-
     coords, guide = _slots((PLATE, Z_UNION), (BOSS, Z_UNION), (BOSS, Z_UNION), (PLATE, Z_UNION))
     assert [slot for slot, _ in take_slots(coords, guide, [0, 1, 1, 0], 1, lambda slot: slot)] == [1]

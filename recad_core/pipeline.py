@@ -244,13 +244,19 @@ class RecadPipeline:
         guides = guide.numpy()
         movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
 
+        union = guides[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
+        # a set with one union item has nothing to pull together
+        several = [len({i for slot, i in enumerate(src) if union[b, slot]}) > 1 for b, src in enumerate(sources)]
+
         def unions(x0: torch.Tensor) -> torch.Tensor:
             taken = torch.zeros(guide.shape[:2], dtype=torch.bool)
             for b, source in enumerate(sources):
+                if not several[b]:
+                    continue
                 slots = [source.index(i) for i in range(n_given)]
                 slots += [slot for slot, _ in take_slots(x0[b].numpy(), guides[b], source, n_given, lambda s: s)]
                 for slot in slots:
-                    taken[b, slot] = bool(guides[b, slot, 3 + enc.OPS.index(Op.UNION)] > 0.5)
+                    taken[b, slot] = bool(union[b, slot])
             return taken
 
         def connected(x0):

@@ -102,7 +102,7 @@ def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given
     (`encoding.copy_groups`), and each new item of a kind takes one of that kind's groups,
     largest first: the first of its slots that `make` builds something of. Fewer groups than
     items give fewer extrusions."""
-    wanted = Counter(enc.guidance_of(guide[slot]) for slot in {source.index(i) for i in source if i >= n_given})
+    wanted = Counter(enc.guidance_of(guide[source.index(i)]) for i in set(source) if i >= n_given)
     slots = [slot for slot, i in enumerate(source) if i >= n_given]
     taken = []
     for group in enc.copy_groups(coords[slots], guide[slots], enc.DUPLICATE_TOLERANCE):
@@ -244,9 +244,9 @@ class RecadPipeline:
         guides = guide.numpy()
         movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
 
-        union = guides[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
+        is_union = guides[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
         # a set with one union item has nothing to pull together
-        several = [len({i for slot, i in enumerate(src) if union[b, slot]}) > 1 for b, src in enumerate(sources)]
+        several = [len({i for slot, i in enumerate(src) if is_union[b, slot]}) > 1 for b, src in enumerate(sources)]
 
         def unions(x0: torch.Tensor) -> torch.Tensor:
             taken = torch.zeros(guide.shape[:2], dtype=torch.bool)
@@ -256,7 +256,7 @@ class RecadPipeline:
                 slots = [source.index(i) for i in range(n_given)]
                 slots += [slot for slot, _ in take_slots(x0[b].numpy(), guides[b], source, n_given, lambda s: s)]
                 for slot in slots:
-                    taken[b, slot] = bool(union[b, slot])
+                    taken[b, slot] = bool(is_union[b, slot])
             return taken
 
         def connected(x0):

@@ -1,6 +1,6 @@
 """Where a sampled part is made to hold together: its union boxes are pulled into contact
-while they are denoised, and, in retrieval mode, a part still in pieces takes other near
-training sketches where they join it.
+while they are denoised, and a part still in pieces takes other near training sketches
+where they join it (in contour mode, the decoded rasters of near training latents).
 
 The box denoiser lays out a multi-extrusion part whose union boxes do not touch in about one
 sample in five (the real parts: one in twenty), and such a part can only fall into pieces.

@@ -18,8 +18,8 @@ MAX_CANDIDATES = 8
 #: The rule is on unless a run allows pieces (recad generate --allow-pieces).
 ALLOW_PIECES = False
 #: How far, per sampling step, the box stage pulls union boxes that do not touch towards each
-#: other (recad_core/connect.py; above 0 a part in pieces in retrieval mode may also take
-#: other near sketches; 0 turns both off). All the way: on the Fusion 360 validation split it
+#: other (recad_core/connect.py; above 0 a part in pieces may also take other near
+#: sketches; 0 turns both off). All the way: on the Fusion 360 validation split it
 #: drops fewer candidates in pieces at the same MMD (docs/results.md).
 CONNECT = 1.0
 

@@ -89,8 +89,8 @@ class Sampling:
     into pieces is drawn again (`pieces.PieceRule`) unless `allow_pieces`, up to
     `max_candidates` per model. `connect` (0 to 1) is how far each box sampling step pulls
     union boxes that do not touch towards each other (`connect.pull_together`); above 0, a
-    part in pieces in retrieval mode also takes other near sketches that join it
-    (`connect.hold_together`)."""
+    part in pieces also takes other near sketches that join it (`connect.hold_together`;
+    in contour mode, the decoded rasters of near training latents)."""
 
     steps: int = defaults.STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)

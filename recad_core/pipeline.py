@@ -428,7 +428,7 @@ class RecadPipeline:
         sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
         rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
         out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[rows[b]], choices[rows[b]],
-                              sources[b], given, conditioning.normalization, seed, i, candidate)
+                              sampling.mode, sources[b], given, conditioning.normalization, seed, i, candidate)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
@@ -436,25 +436,38 @@ class RecadPipeline:
     def _sketches_and_choices(self, latents: torch.Tensor,
                               sampling: Sampling) -> tuple[list[Sketch | None], list[list[int]]]:
         """Each latent's sketch (`decode_sketches`) and, where a part in pieces may take others
-        (retrieval mode with `connect`), the database indices of its next-nearest ones, from
-        one search."""
-        if sampling.connect == 0 or Mode(sampling.mode) is not Mode.RETRIEVAL:
-            return self.decode_sketches(latents, sampling.mode), [[]] * len(latents)
+        (with `connect`), the database indices of the near ones it may take instead
+        (`near_sketches`), SKETCH_CHOICES in all with its own: in retrieval mode its
+        next-nearest training sketches, in contour mode its nearest training latents."""
+        mode = Mode(sampling.mode)
+        if sampling.connect == 0:
+            return self.decode_sketches(latents, mode), [[]] * len(latents)
         ranked = self.retrieval.nearest(latents, SKETCH_CHOICES).tolist()
-        return [self.retrieval.sketch(r[0]) for r in ranked], [r[1:] for r in ranked]
+        if mode is Mode.RETRIEVAL:
+            return [self.retrieval.sketch(r[0]) for r in ranked], [r[1:] for r in ranked]
+        return self.decode_sketches(latents, mode), [r[:-1] for r in ranked]
+
+    def near_sketches(self, indices: list[int], mode: Mode) -> list[Sketch]:
+        """Retrieval database entries as sketches of `mode`: their vector loops, or the contours
+        of their latents' decoded rasters (so a contour-mode part stays made of decoded
+        rasters); empty decodings are left out."""
+        if Mode(mode) is Mode.RETRIEVAL:
+            return [self.retrieval.sketch(j) for j in indices]
+        latents = self.retrieval.latents[indices].reshape(len(indices), 3, 4, 4)
+        return [s for s in self.decode_sketches(latents, mode) if s is not None]
 
     def _lap(self, stage: str, since: float) -> float:
         now = time.perf_counter()
         self.timings[stage] += now - since
         return now
 
-    def _assemble(self, coords, guide, sketches, choices, source, given, normalization, seed, index,
+    def _assemble(self, coords, guide, sketches, choices, mode, source, given, normalization, seed, index,
                   candidate) -> Generated:
         """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
         when box-conditional) keep their order and values; the sampled items take their slots by
         `take_slots`, the first with a usable box and sketch, the box fitted to the sketch.
-        Sampled items follow, unions first. A model in pieces may take other retrieved sketches
-        (`choices`: each slot's next-nearest database entries) where they join it
+        Sampled items follow, unions first. A model in pieces may take other near sketches
+        (`choices`: database entries for each slot, `near_sketches`) where they join it
         (`connect.hold_together`)."""
         extrusions, slots = [], []
         for i, item in enumerate(given):
@@ -486,7 +499,7 @@ class RecadPipeline:
             slot = slots[e]
             if slot is None:
                 return []
-            others = [self.retrieval.sketch(j) for j in choices[slot]]
+            others = self.near_sketches(choices[slot], mode) if choices[slot] else []
             if e < len(given):  # a given box: only sketches that fill it (`PieceRule`)
                 return [Extrusion(given[e], sketch) for sketch in others if fills_face(sketch)]
             box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
@@ -495,7 +508,7 @@ class RecadPipeline:
 
         provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
         model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}")
-        if len(extrusions) < 2 or not any(choices):
+        if not any(choices):
             return Generated(model)
         model, solid = hold_together(model, alternatives)
         return Generated(model, solid=solid)

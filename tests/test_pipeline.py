@@ -23,6 +23,8 @@ from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guid
 from recad_core.pipeline import INDEX_FILE, RecadPipeline, take_slots
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
+from recad_core.sketch import Sketch
+from recad_core.solid import build_solid
 from recad_core.synth.generate import synth_model
 
 from helpers import box, perfect_denoiser
@@ -342,3 +344,32 @@ def test_each_kind_is_taken_from_its_own_slots_and_an_unusable_box_gives_way_to_
 def test_given_items_keep_their_slots_and_only_new_items_are_taken():
     coords, guide = _slots((PLATE, Z_UNION), (BOSS, Z_UNION), (BOSS, Z_UNION), (PLATE, Z_UNION))
     assert [slot for slot, _ in take_slots(coords, guide, [0, 1, 1, 0], 1, lambda slot: slot)] == [1]
+
+
+def _two_sketch_pipeline(pipeline, nearest: Sketch, next_nearest: Sketch) -> RecadPipeline:
+    """The pipeline with a database of two sketches, the first nearest to every latent."""
+    latents = torch.stack([torch.zeros(48), torch.full((48,), 1e3)])
+    retrieval = SketchRetrieval(latents, [nearest.to_dict(), next_nearest.to_dict()])
+    return RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval, pipeline.schedule)
+
+
+def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_together(pipeline):
+    from recad_core.pieces import piece_count
+
+    two_strips = np.zeros((32, 32), bool)
+    two_strips[:, :8] = two_strips[:, 24:] = True
+    database = _two_sketch_pipeline(pipeline, Sketch(two_strips), Sketch(np.ones((32, 32), bool)))
+    guidance = parse_guidance("z:union")
+    for connect, pieces in ((0.0, 2), (1.0, 1)):
+        made = [g for g in database.generate(6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
+                if g.model is not None]
+        assert made and {piece_count(build_solid(g.model).manifold) for g in made} == {pieces}
+
+
+def test_in_contour_mode_the_near_sketches_are_the_training_latents_decoded(pipeline):
+    """A contour-mode part stays made of decoded rasters; retrieval takes the database's own sketches."""
+    indices = [3, 0]
+    decoded = decode_raster(pipeline.vae, pipeline.retrieval.latents[indices].reshape(2, 3, 4, 4)).numpy()
+    contour = pipeline.near_sketches(indices, Mode.CONTOUR)
+    assert [s.raster.tolist() for s in contour] == [r.tolist() for r in decoded if r.any()]
+    assert pipeline.near_sketches(indices, Mode.RETRIEVAL) == [pipeline.retrieval.sketch(i) for i in indices]

@@ -105,8 +105,9 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> Non
                    help=f"{prefix}candidates drawn per model before it counts as invalid ({defaults.MAX_CANDIDATES})")
     p.add_argument("--connect", type=float, default=defaults.CONNECT, metavar="S",
                    help=f"{prefix}how far each box sampling step pulls union boxes that do not touch towards "
-                        f"each other, 0 to 1; above 0, a part still in pieces in retrieval mode also takes "
-                        f"other near training sketches that join it; 0 turns both off ({defaults.CONNECT:g})")
+                        f"each other, 0 to 1; above 0, a part still in pieces also takes other near training "
+                        f"sketches that join it (in contour mode, their latents decoded); 0 turns both off "
+                        f"({defaults.CONNECT:g})")
 
 
 def sampling_of(args: argparse.Namespace, **given) -> Sampling:

@@ -20,6 +20,7 @@ from recad_core.models.sketch_denoiser import SketchDenoiser
 from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
 from recad_core.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
+from recad_core.pieces import piece_count
 from recad_core.pipeline import INDEX_FILE, RecadPipeline, take_slots
 from recad_core.recad_json import dumps
 from recad_core.retrieval import SketchRetrieval
@@ -346,19 +347,14 @@ def test_given_items_keep_their_slots_and_only_new_items_are_taken():
     assert [slot for slot, _ in take_slots(coords, guide, [0, 1, 1, 0], 1, lambda slot: slot)] == [1]
 
 
-def _two_sketch_pipeline(pipeline, nearest: Sketch, next_nearest: Sketch) -> RecadPipeline:
-    """The pipeline with a database of two sketches, the first nearest to every latent."""
-    latents = torch.stack([torch.zeros(48), torch.full((48,), 1e3)])
-    retrieval = SketchRetrieval(latents, [nearest.to_dict(), next_nearest.to_dict()])
-    return RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval, pipeline.schedule)
-
-
 def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_together(pipeline):
-    from recad_core.pieces import piece_count
-
     two_strips = np.zeros((32, 32), bool)
     two_strips[:, :8] = two_strips[:, 24:] = True
-    database = _two_sketch_pipeline(pipeline, Sketch(two_strips), Sketch(np.ones((32, 32), bool)))
+    # the two-strip sketch is the nearest to every latent, the full one the next
+    retrieval = SketchRetrieval(torch.stack([torch.zeros(48), torch.full((48,), 1e3)]),
+                                [Sketch(two_strips).to_dict(), Sketch(np.ones((32, 32), bool)).to_dict()])
+    database = RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval,
+                             pipeline.schedule)
     guidance = parse_guidance("z:union")
     for connect, pieces in ((0.0, 2), (1.0, 1)):
         made = [g for g in database.generate(6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))

@@ -26,7 +26,7 @@ import json
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -511,6 +511,9 @@ class RecadPipeline:
         if not any(choices):
             return Generated(model)
         model, solid = hold_together(model, alternatives)
+        near = [e for e, (own, kept) in enumerate(zip(extrusions, model.extrusions)) if own is not kept]
+        if near:  # the extrusions that took a near sketch in place of their latent's own
+            model = replace(model, provenance={**provenance, "near_sketches": near})
         return Generated(model, solid=solid)
 
     # --- interpolation ------------------------------------------------------------------

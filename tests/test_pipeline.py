@@ -356,10 +356,11 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
     database = RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval,
                              pipeline.schedule)
     guidance = parse_guidance("z:union")
-    for connect, pieces in ((0.0, 2), (1.0, 1)):
-        made = [g for g in database.generate(6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
+    for connect, pieces, near in ((0.0, 2, None), (1.0, 1, [0])):
+        made = [g.model for g in database.generate(6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
                 if g.model is not None]
-        assert made and {piece_count(build_solid(g.model).manifold) for g in made} == {pieces}
+        assert made and {piece_count(build_solid(m).manifold) for m in made} == {pieces}
+        assert {str(m.provenance.get("near_sketches")) for m in made} == {str(near)}  # which sketch was swapped
 
 
 def test_in_contour_mode_the_near_sketches_are_the_training_latents_decoded(pipeline):

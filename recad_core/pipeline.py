@@ -451,7 +451,7 @@ class RecadPipeline:
         """Retrieval database entries as sketches of `mode`: their vector loops, or the contours
         of their latents' decoded rasters (so a contour-mode part stays made of decoded
         rasters); empty decodings are left out."""
-        if Mode(mode) is Mode.RETRIEVAL:
+        if Mode(mode) is Mode.RETRIEVAL or not indices:
             return [self.retrieval.sketch(j) for j in indices]
         latents = self.retrieval.latents[indices].reshape(len(indices), 3, 4, 4)
         return [s for s in self.decode_sketches(latents, mode) if s is not None]
@@ -481,12 +481,11 @@ class RecadPipeline:
             extrusions.append(Extrusion(item, sketches[slot]))
             slots.append(slot)
 
-        def fitted(slot: int) -> Extrusion | None:
+        def fitted(slot: int, sketch: Sketch | None) -> Extrusion | None:
             box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
-            usable = box is not None and sketches[slot] is not None
-            return fit_to_sketch(box, sketches[slot], MIN_BOX_SIZE) if usable else None
+            return fit_to_sketch(box, sketch, MIN_BOX_SIZE) if box is not None and sketch is not None else None
 
-        new = take_slots(coords, guide, source, len(given), fitted)
+        new = take_slots(coords, guide, source, len(given), lambda slot: fitted(slot, sketches[slot]))
         new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
         extrusions += [extrusion for _, extrusion in new]
         slots += [slot for slot, _ in new]
@@ -499,12 +498,10 @@ class RecadPipeline:
             slot = slots[e]
             if slot is None:
                 return []
-            others = self.near_sketches(choices[slot], mode) if choices[slot] else []
+            others = self.near_sketches(choices[slot], mode)
             if e < len(given):  # a given box: only sketches that fill it (`PieceRule`)
                 return [Extrusion(given[e], sketch) for sketch in others if fills_face(sketch)]
-            box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
-            fitted = (fit_to_sketch(box, sketch, MIN_BOX_SIZE) for sketch in others)
-            return [x for x in fitted if x is not None]
+            return [x for x in (fitted(slot, sketch) for sketch in others) if x is not None]
 
         provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
         model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}")

@@ -16,7 +16,7 @@ import argparse
 import numpy as np
 
 from recad_core import defaults
-from recad_core.evaluate import Clouds, load_set, nearest_matches, sample_clouds
+from recad_core.evaluate import Clouds, Protocol, load_set, nearest_matches, sample_clouds
 
 
 def main() -> None:
@@ -26,14 +26,18 @@ def main() -> None:
     p.add_argument("--points", type=int, default=defaults.EVAL_POINTS)
     p.add_argument("--seed", type=int, default=defaults.SEED)
     args = p.parse_args()
+    protocol = Protocol(points=args.points, seed=args.seed)
+
+    def clouds(meshes) -> Clouds:
+        return Clouds(sample_clouds(meshes, protocol.points, protocol.seed, protocol.center), protocol.device)
+
     reference = load_set(args.reference)
     in_pieces = np.array(reference.pieces) > 1
-    refs = Clouds(sample_clouds(reference.meshes, args.points, args.seed, True), defaults.DEVICE)
+    refs = clouds(reference.meshes)
     print(f"{args.reference}: {len(in_pieces)} valid references, {int(in_pieces.sum())} in pieces")
     for folder in args.generated:
         generated = load_set(folder)
-        clouds = Clouds(sample_clouds(generated.meshes, args.points, args.seed, True), defaults.DEVICE)
-        nearest = 100 * np.asarray(nearest_matches(clouds, refs).col_min)
+        nearest = 100 * np.asarray(nearest_matches(clouds(generated.meshes), refs).col_min)
         print(f"{folder} ({generated.valid} valid): MMD x100 {nearest.mean():.3f}; one-piece references "
               f"{nearest[~in_pieces].mean():.3f}; references in pieces {nearest[in_pieces].mean():.3f}, "
               f"{100 * nearest[in_pieces].sum() / nearest.sum():.1f}% of the sum")

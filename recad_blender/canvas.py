@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 from ..recad_core.errors import ValidationError
-from ..recad_core.model import CADModel
+from ..recad_core.part.model import CADModel
 from .properties import TAG, canvas_of
 
 #: How far the canvas floats outside the face, in normalized units (the model spans [-1, 1]).

@@ -18,7 +18,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..recad_core import bundled
+from ..recad_core.generation import bundled
 from ..recad_core.errors import RecadError, ValidationError
 from . import deps
 from .preferences import SKETCH_MODES
@@ -57,8 +57,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def add_boxes_from_json(context, path: Path) -> list:
     """Box empties for a JSON box layout, checked by the rules `recad generate --boxes` applies."""
-    from ..recad_core.normalize import normalized_boxes
-    from ..recad_core.recad_json import read_json
+    from ..recad_core.data.normalize import normalized_boxes
+    from ..recad_core.part.recad_json import read_json
     from .box_empties import add_box_empty
 
     boxes = read_json(path, "boxes file ")

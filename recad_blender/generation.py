@@ -18,14 +18,14 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 from mathutils import Matrix
 
-from ..recad_core.boxes import ExtrusionBox
+from ..recad_core.part.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
-from ..recad_core.model import CADModel, Extrusion, Normalization
-from ..recad_core.normalize import normalized_boxes
+from ..recad_core.part.model import CADModel, Extrusion, Normalization
+from ..recad_core.data.normalize import normalized_boxes
 from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
-from ..recad_core.pieces import PieceRule, Verdict
+from ..recad_core.geometry.pieces import PieceRule, Verdict
 from ..recad_core.fileio import write_atomic
-from ..recad_core.validity import check_part
+from ..recad_core.geometry.validity import check_part
 from . import model_loader
 from .box_empties import world_bounds
 from .images import face_size, image_raster, painted_sketch, resize, sketch_raster, write_raster
@@ -33,7 +33,7 @@ from .objects import add_result, remove_results, result_model, update_result
 from .preferences import Settings
 
 if TYPE_CHECKING:
-    from ..recad_core.pipeline import Generated
+    from ..recad_core.generation.pipeline import Generated
 
 Progress = Callable[[float], None]
 #: Most models sampled per pipeline call (progress is reported between calls).

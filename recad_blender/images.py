@@ -11,10 +11,10 @@ import bpy
 import cv2
 import numpy as np
 
-from ..recad_core import raster as rasters
-from ..recad_core.boxes import ExtrusionBox
+from ..recad_core.part import raster as rasters
+from ..recad_core.part.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
-from ..recad_core.sketch import MODEL_RESOLUTION, Sketch
+from ..recad_core.part.sketch import MODEL_RESOLUTION, Sketch
 from .properties import TAG
 
 #: Pixels along the longer side of the image a generated extrusion's sketch gets.

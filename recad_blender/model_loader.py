@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from ..recad_core import bundled
+from ..recad_core.generation import bundled
 from ..recad_core.errors import RecadFileError
 from .preferences import Settings
 
@@ -19,7 +19,7 @@ def pipeline(settings: Settings):
     torch.set_num_threads(settings.threads or os.cpu_count() or 1)
     key = (settings.weights or str(bundled.installed_folder(settings.model)), settings.device)
     if key not in _loaded:
-        from ..recad_core.pipeline import RecadPipeline
+        from ..recad_core.generation.pipeline import RecadPipeline
 
         if settings.device == "cuda" and not torch.cuda.is_available():
             raise RecadFileError("device CUDA was chosen in the RECAD preferences, but torch sees no CUDA GPU")

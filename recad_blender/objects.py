@@ -12,9 +12,9 @@ import numpy as np
 from manifold3d import Manifold
 
 from ..recad_core.errors import ValidationError
-from ..recad_core.model import CADModel
-from ..recad_core.recad_json import dumps, model_from_dict
-from ..recad_core.solid import extrusion_prism
+from ..recad_core.part.model import CADModel
+from ..recad_core.part.recad_json import dumps, model_from_dict
+from ..recad_core.geometry.solid import extrusion_prism
 from .canvas import fit_canvas, remove_canvas
 from .images import IMAGE_RESOLUTION, face_size, new_sketch_image, sketch_raster, write_raster
 from .properties import TAG, canvas_of, extrusions_of

@@ -8,7 +8,9 @@ from dataclasses import dataclass
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from ..recad_core import bundled, defaults
+from ..recad_core.generation import bundled
+
+from ..recad_core import defaults
 
 #: The extension's package (e.g. "bl_ext.user_default.recad"): the preferences' id.
 ADDON = __package__.rpartition(".")[0]

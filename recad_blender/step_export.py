@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..recad_core.brep import INSTALL_HINT
+from ..recad_core.geometry.brep import INSTALL_HINT
 from ..recad_core.errors import ValidationError
 from ..recad_core.fileio import write_atomic
-from ..recad_core.step import check_step
+from ..recad_core.geometry.step import check_step
 from .objects import result_model
 
 #: What the preferences say when STEP export is not available.

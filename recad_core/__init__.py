@@ -11,12 +11,12 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Direction": "boxes", "ExtrusionBox": "boxes", "Op": "boxes",
+    "Direction": "part.boxes", "ExtrusionBox": "part.boxes", "Op": "part.boxes",
     "ImportSkip": "errors", "RecadError": "errors", "RecadFileError": "errors", "ValidationError": "errors",
-    "CADModel": "model", "Extrusion": "model", "Normalization": "model",
-    "MODEL_RESOLUTION": "sketch", "Sketch": "sketch",
+    "CADModel": "part.model", "Extrusion": "part.model", "Normalization": "part.model",
+    "MODEL_RESOLUTION": "part.sketch", "Sketch": "part.sketch",
     "Conditioning": "options", "Mode": "options", "Sampler": "options", "Sampling": "options",
-    "Checked": "validity", "check_part": "validity",
+    "Checked": "geometry.validity", "check_part": "geometry.validity",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from enum import Enum
 
 from . import defaults
-from .boxes import Direction, ExtrusionBox, Op
 from .errors import ValidationError
-from .model import CADModel, Normalization
-from .recad_json import model_from_dict, model_to_dict
+from .part.boxes import Direction, ExtrusionBox, Op
+from .part.model import CADModel, Normalization
+from .part.recad_json import model_from_dict, model_to_dict
 
 #: The (direction, op) of each extrusion, e.g. ((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)).
 Guidance = tuple[tuple[Direction, Op], ...]

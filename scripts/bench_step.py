@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from recad_core.dataset import iter_model_paths, load_models
-from recad_core.model import CADModel
-from recad_core.step import StepChecked, brep_valid, step_of_checked
-from recad_core.validity import check_part
+from recad_core.data.dataset import iter_model_paths, load_models
+from recad_core.part.model import CADModel
+from recad_core.geometry.step import StepChecked, brep_valid, step_of_checked
+from recad_core.geometry.validity import check_part
 
 
 def measure(model: CADModel, denormalize: bool, peers: bool = True) -> dict:

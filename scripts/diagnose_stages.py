@@ -21,15 +21,17 @@ from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
-from recad_core import defaults, recad_json
-from recad_core.boxes import Op
-from recad_core.bundled import installed_folder
-from recad_core.evaluate import resample_baseline
-from recad_core.model import CADModel
+from recad_core import defaults
+
+from recad_core.part import recad_json
+from recad_core.part.boxes import Op
+from recad_core.generation.bundled import installed_folder
+from recad_core.evaluation.evaluate import resample_baseline
+from recad_core.part.model import CADModel
 from recad_core.options import Conditioning, Sampling
-from recad_core.pieces import piece_count, union_groups
-from recad_core.pipeline import RecadPipeline
-from recad_core.solid import build_solid
+from recad_core.geometry.pieces import piece_count, union_groups
+from recad_core.generation.pipeline import RecadPipeline
+from recad_core.geometry.solid import build_solid
 from recad_core.training.data import load_training_data
 
 

@@ -16,7 +16,7 @@ import argparse
 import numpy as np
 
 from recad_core import defaults
-from recad_core.evaluate import Clouds, Protocol, load_set, nearest_matches, sample_clouds
+from recad_core.evaluation.evaluate import Clouds, Protocol, load_set, nearest_matches, sample_clouds
 
 
 def main() -> None:

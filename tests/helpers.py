@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from recad_core.boxes import ExtrusionBox
-from recad_core.curves import Circle, Line, Loop, Profile
-from recad_core.model import CADModel, Extrusion
-from recad_core.sketch import MODEL_RESOLUTION, Sketch
+from recad_core.part.boxes import ExtrusionBox
+from recad_core.part.curves import Circle, Line, Loop, Profile
+from recad_core.part.model import CADModel, Extrusion
+from recad_core.part.sketch import MODEL_RESOLUTION, Sketch
 
 if TYPE_CHECKING:  # for the annotations only: the helpers load without torch
     import torch

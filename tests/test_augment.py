@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from helpers import box, circle_loop, model_of, polygon_loop
 
-from recad_core.augment import SYMMETRIES, flip_raster, flip_sketch, transform_boxes, transform_model
-from recad_core.curves import Arc, Line, Loop, Profile
-from recad_core.encoding import encode_model
-from recad_core.recad_json import save
-from recad_core.sketch import Sketch
+from recad_core.training.augment import SYMMETRIES, flip_raster, flip_sketch, transform_boxes, transform_model
+from recad_core.part.curves import Arc, Line, Loop, Profile
+from recad_core.generation.encoding import encode_model
+from recad_core.part.recad_json import save
+from recad_core.part.sketch import Sketch
 from recad_core.training.data import box_sets, load_training_data
-from recad_core.validity import check_part
+from recad_core.geometry.validity import check_part
 
 
 def l_bracket() -> object:

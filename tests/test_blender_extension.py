@@ -37,7 +37,7 @@ def test_installing_the_zip_enables_it_and_registers_every_operator(blender):
 
 def test_the_model_preference_offers_the_bundled_models_with_their_terms_and_a_change_reloads(blender, monkeypatch,
                                                                                              tmp_path):
-    bundled = sys.modules[f"{PKG}.recad_core.bundled"]
+    bundled = sys.modules[f"{PKG}.recad_core.generation.bundled"]
     defaults = sys.modules[f"{PKG}.recad_core.defaults"]
     preferences = sys.modules[f"{PKG}.recad_blender.preferences"]
     loader = sys.modules[f"{PKG}.recad_blender.model_loader"]

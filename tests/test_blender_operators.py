@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
-from recad_core.sketch import Sketch
+from recad_core.part.sketch import Sketch
 from bpy_session import (PKG, TABLE, add_box, add_table, blender, bpy, installed, extension_zip,  # noqa: F401
                          mesh_manifold, results, world_bounds)
 
@@ -233,7 +233,7 @@ def _models(outcome) -> list:
 
 def test_table_variants_are_one_piece_and_fill_every_box(blender):
     generation, prefs = _installed("recad_blender.generation"), _installed("recad_blender.preferences")
-    pieces = _installed("recad_core.pieces")
+    pieces = _installed("recad_core.geometry.pieces")
     outcome = generation.generate_from_boxes(bpy.context, prefs.settings(bpy.context), add_table(), count=3, seed=0)
     assert len(outcome.results) == 3
     assert set(outcome.dropped) <= {pieces.PIECES, pieces.NOT_FILLED}
@@ -243,7 +243,7 @@ def test_table_variants_are_one_piece_and_fill_every_box(blender):
 
 def test_generated_parts_are_one_piece_unless_pieces_are_allowed(blender):
     generation, prefs = _installed("recad_blender.generation"), _installed("recad_blender.preferences")
-    pieces = _installed("recad_core.pieces")
+    pieces = _installed("recad_core.geometry.pieces")
     settings = prefs.settings(bpy.context)
     ruled = generation.generate_random(bpy.context, settings, 6, seed=3)
     assert ruled.results and all(pieces.one_piece(m) for m in _models(ruled))

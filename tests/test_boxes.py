@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from recad_core.boxes import (LIMIT, MIN_SIZE, RANGE_TOLERANCE, Direction, ExtrusionBox, Op,
+from recad_core.part.boxes import (LIMIT, MIN_SIZE, RANGE_TOLERANCE, Direction, ExtrusionBox, Op,
                               frame_matrix)
 from recad_core.errors import RecadError, ValidationError
 

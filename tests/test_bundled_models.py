@@ -10,11 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from recad_core import bundled, defaults
+from recad_core.generation import bundled
+
+from recad_core import defaults
 from recad_core.cli import main
 from recad_core.errors import RecadFileError, ValidationError
-from recad_core.pipeline import RecadPipeline
-from recad_core.recad_json import save
+from recad_core.generation.pipeline import RecadPipeline
+from recad_core.part.recad_json import save
 
 from helpers import box, full_sketch, model_of
 

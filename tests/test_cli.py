@@ -17,10 +17,10 @@ import trimesh
 
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization, Sketch
 from recad_core.cli import build_parser, main
-from recad_core.curves import Circle, Line, Loop, Profile
-from recad_core.mesh_export import FORMATS
-from recad_core.recad_json import load, save
-from recad_core.validity import read_back
+from recad_core.part.curves import Circle, Line, Loop, Profile
+from recad_core.geometry.mesh_export import FORMATS
+from recad_core.part.recad_json import load, save
+from recad_core.geometry.validity import read_back
 
 
 def square_sketch() -> Sketch:
@@ -180,7 +180,7 @@ def test_import_deepcad_calls_the_importer_and_summarizes(capsys, monkeypatch, t
         calls.append((src, out, split))
         return {"total": 5, "imported": 3, "skipped": {"unsupported curve": 2}}
 
-    monkeypatch.setitem(sys.modules, "recad_core.deepcad",
+    monkeypatch.setitem(sys.modules, "recad_core.data.deepcad",
                         types.SimpleNamespace(import_deepcad=import_deepcad))
     (tmp_path / "json").mkdir()
     (tmp_path / "split.json").write_text("{}")

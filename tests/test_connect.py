@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import torch
 
-from recad_core.boxes import Direction, ExtrusionBox, Op
-from recad_core.connect import MARGIN, hold_together, pull_together
-from recad_core.model import Extrusion
-from recad_core.pieces import piece_count, union_groups
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid
-from recad_core.validity import check_part
+from recad_core.part.boxes import Direction, ExtrusionBox, Op
+from recad_core.generation.connect import MARGIN, hold_together, pull_together
+from recad_core.part.model import Extrusion
+from recad_core.geometry.pieces import piece_count, union_groups
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid
+from recad_core.geometry.validity import check_part
 
 from helpers import N, box, full_raster, full_sketch, model_of
 
@@ -116,7 +116,7 @@ def test_swaps_that_do_not_join_pieces_are_not_taken():
 
 @pytest.mark.parametrize("k", [1, 3])
 def test_retrieval_gives_the_nearest_sketches_nearest_first(k):
-    from recad_core.retrieval import SketchRetrieval
+    from recad_core.generation.retrieval import SketchRetrieval
 
     database = torch.tensor([[0.0], [3.0], [1.0], [10.0]])
     retrieval = SketchRetrieval(database, [full_sketch().to_dict()] * 4)
@@ -125,7 +125,7 @@ def test_retrieval_gives_the_nearest_sketches_nearest_first(k):
 
 def test_a_swap_is_kept_only_when_the_part_passes_the_validity_check(monkeypatch):
     """Solids that meet along an edge only can count as one piece and still fail the check."""
-    import recad_core.connect as connect
+    import recad_core.generation.connect as connect
 
     part = model_of((LEFT, left_part(0.5)), (RIGHT, full_sketch()))
     full, wide = Extrusion(LEFT, full_sketch()), Extrusion(LEFT, left_part(0.9))

@@ -4,9 +4,9 @@ import numpy as np
 import torch
 from helpers import box
 
-from recad_core import encoding as enc
-from recad_core.models.contact_maps import CONTACT_CHANNELS, contact_maps
-from recad_core.models.sketch_denoiser import SketchDenoiser
+from recad_core.generation import encoding as enc
+from recad_core.generation.networks.contact_maps import CONTACT_CHANNELS, contact_maps
+from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
 
 UNION, SUBTRACT = 0, 1
 PLATE = box((-1, -1, -1), (1, 1, -0.8))  # z-plate, face u = x, v = y

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from recad_core.contours import extract_cross_section, extract_profiles, remove_specks
-from recad_core.curves import Line, Loop, Profile
-from recad_core.raster import rasterize
-from recad_core.sketch import unit_polygons
+from recad_core.geometry.contours import extract_cross_section, extract_profiles, remove_specks
+from recad_core.part.curves import Line, Loop, Profile
+from recad_core.part.raster import rasterize
+from recad_core.part.sketch import unit_polygons
 
 from helpers import circle_loop, polygon_loop, rect_loop, shoelace
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from recad_core import curves
-from recad_core.curves import (CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile, curve_from_dict,
+from recad_core.part import curves
+from recad_core.part.curves import (CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile, curve_from_dict,
                                profiles_bounds)
 from recad_core.errors import ValidationError
 
@@ -293,5 +293,5 @@ def test_profiles_bounds_are_exact_for_curves():
 
 
 def test_a_huge_circle_polygonizes_at_the_segment_cap_instead_of_dividing_by_zero():
-    from recad_core.curves import Circle
+    from recad_core.part.curves import Circle
     assert len(Circle((0.0, 0.0), 9007199254741.0).points()) == 256

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from recad_core import CADModel, Extrusion, RecadFileError, Sketch
-from recad_core import dataset
-from recad_core.curves import Profile
-from recad_core.dataset import compare_stats, dataset_stats, format_stats, iter_model_paths, load_models
-from recad_core.recad_json import model_to_dict, save
+from recad_core.data import dataset
+from recad_core.part.curves import Profile
+from recad_core.data.dataset import compare_stats, dataset_stats, format_stats, iter_model_paths, load_models
+from recad_core.part.recad_json import model_to_dict, save
 
 from helpers import box, circle_loop, full_sketch, rect_loop
 

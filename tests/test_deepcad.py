@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recad_core import recad_json
-from recad_core.boxes import Direction, Op
-from recad_core.curves import Arc, Circle, Line
-from recad_core.deepcad import import_deepcad, import_model
+from recad_core.part import recad_json
+from recad_core.part.boxes import Direction, Op
+from recad_core.part.curves import Arc, Circle, Line
+from recad_core.data.deepcad import import_deepcad, import_model
 from recad_core.errors import ImportSkip, RecadFileError
-from recad_core.solid import GRID, build_solid
+from recad_core.geometry.solid import GRID, build_solid
 
 SAMPLES = Path(__file__).resolve().parents[2] / "shared" / "data" / "deepcad_samples"
 

@@ -11,15 +11,15 @@ import torch
 import trimesh
 
 from recad_core import defaults
-from recad_core.brep import ocp_problem
+from recad_core.geometry.brep import ocp_problem
 from recad_core.cli import main
-from recad_core.dedup import model_key
-from recad_core.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
+from recad_core.part.dedup import model_key
+from recad_core.evaluation.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
                                  pair_bounds, pair_estimates, random_boxes_baseline, resample_baseline,
                                  sample_clouds)
-from recad_core.metrics import chamfer_matrix
-from recad_core.recad_json import save
-from recad_core.synth.generate import synth_model
+from recad_core.evaluation.metrics import chamfer_matrix
+from recad_core.part.recad_json import save
+from recad_core.data.synth.generate import synth_model
 
 from helpers import box, full_sketch, model_of
 

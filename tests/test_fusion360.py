@@ -17,17 +17,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recad_core import recad_json
-from recad_core.boxes import Op
-from recad_core.curves import Circle
+from recad_core.part import recad_json
+from recad_core.part.boxes import Op
+from recad_core.part.curves import Circle
 from recad_core.errors import ImportSkip, RecadError
-from recad_core.fusion360 import import_fusion360
-from recad_core.fusion360.reader import read_batch
-from recad_core.fusion360.sampling import ellipse_polyline, nurbs_polyline
-from recad_core.fusion360.semantics import import_model
-from recad_core.fusion360.splits import SplitTable, design_of, hashed_split
+from recad_core.data.fusion360 import import_fusion360
+from recad_core.data.fusion360.reader import read_batch
+from recad_core.data.fusion360.sampling import ellipse_polyline, nurbs_polyline
+from recad_core.data.fusion360.semantics import import_model
+from recad_core.data.fusion360.splits import SplitTable, design_of, hashed_split
 from recad_core.commands import import_fusion360 as command
-from recad_core.validity import check_part
+from recad_core.geometry.validity import check_part
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fusion360_build123d"
 needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=f"the Fusion 360 scripts are not at {SHARED}")

@@ -21,13 +21,13 @@ import pytest
 import torch
 from safetensors.torch import save as safetensors_bytes
 
-from recad_core import recad_json
-from recad_core.curves import Arc, Circle, Line, Loop, Profile
+from recad_core.part import recad_json
+from recad_core.part.curves import Arc, Circle, Line, Loop, Profile
 from recad_core.errors import RecadFileError, ValidationError
-from recad_core.model import Normalization
-from recad_core.normalize import normalized_boxes
-from recad_core.retrieval import LATENTS_FILE, SKETCHES_FILE, SketchRetrieval
-from recad_core.sketch import Sketch
+from recad_core.part.model import Normalization
+from recad_core.data.normalize import normalized_boxes
+from recad_core.generation.retrieval import LATENTS_FILE, SKETCHES_FILE, SketchRetrieval
+from recad_core.part.sketch import Sketch
 
 from helpers import box, full_sketch, model_of, rect_loop
 

@@ -18,17 +18,17 @@ import trimesh
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization
 from recad_core.batch.generate import run_generate
 from recad_core.cli import main
-from recad_core.models.box_denoiser import BoxDenoiser
-from recad_core.models.sketch_denoiser import SketchDenoiser
-from recad_core.models.sketch_vae import build_sketch_vae, encode_mean
-from recad_core.pipeline import RecadPipeline
-from recad_core.recad_json import dumps, load, save
-from recad_core.retrieval import SketchRetrieval
+from recad_core.generation.networks.box_denoiser import BoxDenoiser
+from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
+from recad_core.generation.networks.sketch_vae import build_sketch_vae, encode_mean
+from recad_core.generation.pipeline import RecadPipeline
+from recad_core.part.recad_json import dumps, load, save
+from recad_core.generation.retrieval import SketchRetrieval
 from recad_core.options import Conditioning, Sampling
-from recad_core.pieces import fills_face, one_piece
-from recad_core.pieces import Verdict
-from recad_core.synth.generate import synth_model
-from recad_core.validity import check_part, read_back
+from recad_core.geometry.pieces import fills_face, one_piece
+from recad_core.geometry.pieces import Verdict
+from recad_core.data.synth.generate import synth_model
+from recad_core.geometry.validity import check_part, read_back
 
 from helpers import full_sketch
 

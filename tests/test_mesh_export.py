@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from recad_core.curves import Profile
-from recad_core.mesh_export import FORMATS, export_mesh, mesh_bytes, to_trimesh
-from recad_core.model import Normalization
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid
-from recad_core.validity import read_back
+from recad_core.part.curves import Profile
+from recad_core.geometry.mesh_export import FORMATS, export_mesh, mesh_bytes, to_trimesh
+from recad_core.part.model import Normalization
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid
+from recad_core.geometry.validity import read_back
 
 from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 

@@ -7,9 +7,9 @@ import pytest
 import torch
 import trimesh
 
-from recad_core.metrics import (chamfer_matrix, coverage_and_mmd, jsd, normalize_cloud, occupancy,
+from recad_core.evaluation.metrics import (chamfer_matrix, coverage_and_mmd, jsd, normalize_cloud, occupancy,
                                 sample_surface, unique_and_novel)
-from recad_core.synth.generate import synth_model
+from recad_core.data.synth.generate import synth_model
 
 
 def _chamfer_numpy(a: np.ndarray, b: np.ndarray) -> float:
@@ -84,7 +84,7 @@ def test_surface_samples_lie_on_the_mesh_and_are_seeded():
 
 
 def test_unique_counts_first_copies_and_novel_is_against_training_keys():
-    from recad_core.dedup import model_key
+    from recad_core.part.dedup import model_key
     models = [synth_model(0, i) for i in range(3)]
     generated = [models[0], models[1], models[0], models[2]]
     unique, novel = unique_and_novel(generated, {model_key(models[2])})

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from recad_core.curves import Profile
-from recad_core.pieces import (NOT_FILLED, PIECES, PieceRule, fills_face, fit_to_sketch, material_bounds,
+from recad_core.part.curves import Profile
+from recad_core.geometry.pieces import (NOT_FILLED, PIECES, PieceRule, fills_face, fit_to_sketch, material_bounds,
                                one_piece, piece_count, union_groups)
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid
 
 from helpers import N, box, full_sketch, model_of, rect_loop
 

@@ -10,23 +10,23 @@ import numpy as np
 import pytest
 import torch
 
-from recad_core import bundled
-from recad_core import encoding as enc
-from recad_core.boxes import Direction, Op
-from recad_core.diffusion import load_schedule, make_sampler, sample, train_scheduler
+from recad_core.generation import bundled
+from recad_core.generation import encoding as enc
+from recad_core.part.boxes import Direction, Op
+from recad_core.generation.diffusion import load_schedule, make_sampler, sample, train_scheduler
 from recad_core.errors import RecadFileError, ValidationError
-from recad_core.models.box_denoiser import BoxDenoiser
-from recad_core.models.sketch_denoiser import SketchDenoiser
-from recad_core.models.sketch_vae import build_sketch_vae, decode_raster, encode_mean
-from recad_core.model import Normalization
+from recad_core.generation.networks.box_denoiser import BoxDenoiser
+from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
+from recad_core.generation.networks.sketch_vae import build_sketch_vae, decode_raster, encode_mean
+from recad_core.part.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
-from recad_core.pieces import piece_count
-from recad_core.pipeline import INDEX_FILE, RecadPipeline, take_slots
-from recad_core.recad_json import dumps
-from recad_core.retrieval import SketchRetrieval
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid
-from recad_core.synth.generate import synth_model
+from recad_core.geometry.pieces import piece_count
+from recad_core.generation.pipeline import INDEX_FILE, RecadPipeline, take_slots
+from recad_core.part.recad_json import dumps
+from recad_core.generation.retrieval import SketchRetrieval
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid
+from recad_core.data.synth.generate import synth_model
 
 from helpers import box, perfect_denoiser
 
@@ -294,7 +294,7 @@ class ApartLayout(torch.nn.Module):
 def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
     """With `connect`, the union boxes a model is built from (each item's first slot) touch
     even when the denoiser lays them out apart; the padding copies and the cuts are free."""
-    from recad_core.pieces import union_groups
+    from recad_core.geometry.pieces import union_groups
 
     apart = RecadPipeline(pipeline.vae, ApartLayout(pipeline.schedule, pipeline.box_denoiser.config), pipeline.sketch_denoiser,
                           pipeline.retrieval, pipeline.schedule)

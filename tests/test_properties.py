@@ -11,15 +11,15 @@ import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-from recad_core import raster as rasters
-from recad_core import recad_json
-from recad_core.boxes import LIMIT, MIN_SIZE, RANGE_TOLERANCE, ExtrusionBox
-from recad_core.curves import CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile
+from recad_core.part import raster as rasters
+from recad_core.part import recad_json
+from recad_core.part.boxes import LIMIT, MIN_SIZE, RANGE_TOLERANCE, ExtrusionBox
+from recad_core.part.curves import CHORD_TOLERANCE, Arc, Circle, Line, Loop, Profile
 from recad_core.errors import RecadFileError, ValidationError
-from recad_core.model import CADModel, Extrusion, Normalization
-from recad_core.sketch import Sketch
-from recad_core.solid import GRID, LoopSource, build_solid
-from recad_core.validity import check_part
+from recad_core.part.model import CADModel, Extrusion, Normalization
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import GRID, LoopSource, build_solid
+from recad_core.geometry.validity import check_part
 
 from helpers import rect_loop
 

@@ -8,7 +8,7 @@ import zlib
 import numpy as np
 import pytest
 
-from recad_core import raster as rasters
+from recad_core.part import raster as rasters
 from recad_core.errors import ValidationError
 
 N = 32

@@ -6,11 +6,11 @@ import os
 import numpy as np
 import pytest
 
-from recad_core import recad_json
-from recad_core.curves import Arc, Circle, Line, Loop, Profile
+from recad_core.part import recad_json
+from recad_core.part.curves import Arc, Circle, Line, Loop, Profile
 from recad_core.errors import RecadFileError
-from recad_core.model import Normalization
-from recad_core.sketch import Sketch
+from recad_core.part.model import Normalization
+from recad_core.part.sketch import Sketch
 
 from helpers import box, model_of, rect_loop
 

@@ -10,14 +10,14 @@ from pathlib import Path
 import pytest
 import torch
 
-from recad_core.bench import BASELINE, within_spread
+from recad_core.evaluation.bench import BASELINE, within_spread
 from recad_core.cli import main
-from recad_core.diffusion import load_schedule, make_sampler, sample, save_schedule, steer, train_scheduler
+from recad_core.generation.diffusion import load_schedule, make_sampler, sample, save_schedule, steer, train_scheduler
 from recad_core.options import Conditioning, Sampler, Sampling
-from recad_core.pipeline import RecadPipeline
-from recad_core.recad_json import dumps, save
-from recad_core.synth.generate import synth_model
-from recad_core.validity import check_part
+from recad_core.generation.pipeline import RecadPipeline
+from recad_core.part.recad_json import dumps, save
+from recad_core.data.synth.generate import synth_model
+from recad_core.geometry.validity import check_part
 
 from helpers import perfect_denoiser
 

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from recad_core import raster as rasters
-from recad_core.curves import Circle, Loop, Profile
+from recad_core.part import raster as rasters
+from recad_core.part.curves import Circle, Loop, Profile
 from recad_core.errors import ValidationError
-from recad_core.model import CADModel, Normalization
-from recad_core.sketch import FRAME_TOLERANCE, MODEL_RESOLUTION, Sketch
+from recad_core.part.model import CADModel, Normalization
+from recad_core.part.sketch import FRAME_TOLERANCE, MODEL_RESOLUTION, Sketch
 
 from helpers import box, full_sketch, model_of, rect_loop
 

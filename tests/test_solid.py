@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from recad_core import solid as solid_mod
-from recad_core.boxes import Direction
-from recad_core.curves import CHORD_TOLERANCE, Arc, Line, Loop, Profile
-from recad_core.sketch import Sketch
-from recad_core.solid import (GRID, MIN_VOLUME, LoopSource, build_solid, extrusion_prism, extrusion_solid, snap,
+from recad_core.geometry import solid as solid_mod
+from recad_core.part.boxes import Direction
+from recad_core.part.curves import CHORD_TOLERANCE, Arc, Line, Loop, Profile
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import (GRID, MIN_VOLUME, LoopSource, build_solid, extrusion_prism, extrusion_solid, snap,
                               unit_cross_section)
-from recad_core.validity import check_part
+from recad_core.geometry.validity import check_part
 
 from helpers import box, circle_loop, full_raster, full_sketch, model_of, rect_loop, square_profile
 

@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from helpers import box, circle_loop, full_raster, model_of, rect_loop
 
-from recad_core import brep as brep_module
-from recad_core import bundled
-from recad_core.brep import StepUnavailable, build_brep, ocp_problem, shape_volume
-from recad_core.curves import Arc, Circle, Line, Loop, Profile
-from recad_core.model import Normalization
-from recad_core.sketch import Sketch
-from recad_core.solid import LoopSource, build_solid
-from recad_core.step import VOLUME_TOLERANCE, brep_valid, check_step, read_step
+from recad_core.geometry import brep as brep_module
+from recad_core.generation import bundled
+from recad_core.geometry.brep import StepUnavailable, build_brep, ocp_problem, shape_volume
+from recad_core.part.curves import Arc, Circle, Line, Loop, Profile
+from recad_core.part.model import Normalization
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import LoopSource, build_solid
+from recad_core.geometry.step import VOLUME_TOLERANCE, brep_valid, check_step, read_step
 
 needs_ocp = pytest.mark.skipif(ocp_problem() is not None, reason=f"{ocp_problem()}")
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fusion360_build123d"
@@ -92,7 +92,7 @@ def test_without_ocp_building_is_an_error_that_names_the_extra(monkeypatch):
 def test_the_core_imports_without_loading_ocp():
     import subprocess
 
-    code = ("import sys, recad_core.brep, recad_core.step, recad_core.batch.mesh; "
+    code = ("import sys, recad_core.geometry.brep, recad_core.geometry.step, recad_core.batch.mesh; "
             "print(any(m == 'OCP' or m.startswith('OCP.') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
@@ -249,7 +249,7 @@ def test_a_part_that_fails_the_mesh_check_has_no_step_file_and_says_why():
 
 @needs_ocp
 def test_a_volume_that_disagrees_with_the_mesh_is_invalid_with_both_volumes(monkeypatch):
-    monkeypatch.setattr("recad_core.step.shape_volume", lambda shape: 1.0)
+    monkeypatch.setattr("recad_core.geometry.step.shape_volume", lambda shape: 1.0)
     checked = check_step(plate())
     assert checked.reason == "STEP volume differs" and checked.data is None
     assert "STEP 1 vs solid" in checked.detail and f"+ {100 * VOLUME_TOLERANCE:g}%)" in checked.detail
@@ -259,7 +259,7 @@ def test_a_volume_that_disagrees_with_the_mesh_is_invalid_with_both_volumes(monk
 
 @needs_ocp
 def test_recad_mesh_writes_step_files_and_counts_the_invalid(tmp_path, capsys):
-    from recad_core import recad_json
+    from recad_core.part import recad_json
     from recad_core.cli import main
 
     src = tmp_path / "in"
@@ -275,7 +275,7 @@ def test_recad_mesh_writes_step_files_and_counts_the_invalid(tmp_path, capsys):
 
 
 def test_recad_mesh_step_without_ocp_is_one_error_naming_the_extra(tmp_path, monkeypatch, capsys):
-    from recad_core import recad_json
+    from recad_core.part import recad_json
     from recad_core.cli import main
 
     monkeypatch.setitem(sys.modules, "OCP.BRepAlgoAPI", None)
@@ -289,7 +289,7 @@ def test_recad_mesh_step_without_ocp_is_one_error_naming_the_extra(tmp_path, mon
 
 @needs_ocp
 def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
-    from recad_core.evaluate import models_set
+    from recad_core.evaluation.evaluate import models_set
 
     parts = models_set("parts", [plate(), pinched()], brep=True)
     assert (parts.valid, parts.brep_valid, parts.valid_brep) == (1, 2, 100.0)
@@ -298,7 +298,7 @@ def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
 @pytest.mark.slow
 @needs_ocp
 def test_the_evaluation_table_has_valid_b_rep_beside_valid():
-    from recad_core.evaluate import Protocol, evaluate, format_table, models_set
+    from recad_core.evaluation.evaluate import Protocol, evaluate, format_table, models_set
 
     parts = models_set("parts", [plate(), pinched()], brep=True)
     result = evaluate([parts], [parts], Protocol(points=64, n_ref=4, runs=1))
@@ -310,7 +310,7 @@ def test_the_evaluation_table_has_valid_b_rep_beside_valid():
 
 
 def test_valid_b_rep_is_not_computed_without_ocp_and_the_table_says_why(monkeypatch):
-    from recad_core.evaluate import models_set
+    from recad_core.evaluation.evaluate import models_set
 
     monkeypatch.setitem(sys.modules, "OCP.BRepAlgoAPI", None)
     parts = models_set("parts", [plate()], brep=True)
@@ -327,8 +327,8 @@ FUSION_IDS = ("102314_91648bfc_0000", "103284_e25015aa_0003", "104453_aba0f2d1_0
 @needs_ocp
 @needs_shared
 def test_fusion_parts_with_arcs_match_fusions_volume_more_closely_than_the_mesh():
-    from recad_core.fusion360.reader import read_batch
-    from recad_core.fusion360.semantics import import_model
+    from recad_core.data.fusion360.reader import read_batch
+    from recad_core.data.fusion360.semantics import import_model
 
     batch = read_batch((SHARED / "02_3ops" / "batch_001.py").read_text())
     specs = {m.id: m for m in batch.models}
@@ -351,7 +351,7 @@ def test_two_hundred_generated_parts_are_all_written_and_read_back(tmp_path):
     (docs/step.md): 992 of its 994 mesh-valid parts of 1,000 (seed 0) pass, and part 32,
     one of the two that do not, is among its first 200."""
     from recad_core.batch.generate import run_generate
-    from recad_core.pipeline import RecadPipeline
+    from recad_core.generation.pipeline import RecadPipeline
 
     out = tmp_path / "gen"
     summary = run_generate(RecadPipeline.from_pretrained(bundled.model("procedural").folder), out, count=200, seed=0,

@@ -12,12 +12,12 @@ import pytest
 from bpy_session import PKG, blender, bpy, installed, extension_zip  # noqa: F401
 from helpers import box, model_of, rect_loop, circle_loop
 
-from recad_core.brep import ocp_problem, shape_volume
-from recad_core.curves import Profile
-from recad_core.model import Normalization
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid
-from recad_core.step import read_step
+from recad_core.geometry.brep import ocp_problem, shape_volume
+from recad_core.part.curves import Profile
+from recad_core.part.model import Normalization
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid
+from recad_core.geometry.step import read_step
 
 pytestmark = pytest.mark.skipif(ocp_problem() is not None, reason=f"{ocp_problem()}")
 

@@ -1,4 +1,4 @@
-"""Specifications of the procedural generator (`recad_core.synth`, `recad data synth`):
+"""Specifications of the procedural generator (`recad_core.data.synth`, `recad data synth`):
 determinism, the sketch families' and assembly patterns' contracts, the validity of every
 generated part, realism against the DeepCAD sample, duplicate detection, splits and errors.
 
@@ -17,20 +17,20 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from manifold3d import CrossSection, FillRule, OpType
 
-from recad_core import recad_json
-from recad_core.boxes import Direction, ExtrusionBox, Op
-from recad_core.curves import Circle
-from recad_core.dataset import compare_stats, dataset_stats, format_comparison
-from recad_core.dedup import QUANT_BITS, model_key
+from recad_core.part import recad_json
+from recad_core.part.boxes import Direction, ExtrusionBox, Op
+from recad_core.part.curves import Circle
+from recad_core.data.dataset import compare_stats, dataset_stats, format_comparison
+from recad_core.part.dedup import QUANT_BITS, model_key
 from recad_core.errors import ValidationError
-from recad_core.model import CADModel, Extrusion, Normalization
-from recad_core.normalize import normalized_model
-from recad_core.sketch import Sketch
-from recad_core.solid import build_solid, extrusion_solid, unit_cross_section
-from recad_core.synth import families as fam
-from recad_core.synth.generate import _split_names, synth_model, synthesize
-from recad_core.synth.patterns import PATTERNS
-from recad_core.validity import check_part
+from recad_core.part.model import CADModel, Extrusion, Normalization
+from recad_core.data.normalize import normalized_model
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import build_solid, extrusion_solid, unit_cross_section
+from recad_core.data.synth import families as fam
+from recad_core.data.synth.generate import _split_names, synth_model, synthesize
+from recad_core.data.synth.patterns import PATTERNS
+from recad_core.geometry.validity import check_part
 
 from helpers import box, full_sketch, shoelace
 
@@ -381,7 +381,7 @@ def real_and_synth_stats(tmp_path_factory) -> tuple[dict, dict, float]:
         pytest.skip(f"the DeepCAD samples are not at {SAMPLES}")
     root = tmp_path_factory.mktemp("stats")
     start = time.perf_counter()
-    from recad_core.deepcad import import_deepcad
+    from recad_core.data.deepcad import import_deepcad
     import_deepcad(SAMPLES, root / "real", check_bbox=False)
     report = synthesize(1000, 0, root / "synth", workers=2, progress=False)
     assert report["count"] == 1000

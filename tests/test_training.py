@@ -19,13 +19,13 @@ import torch
 from safetensors.torch import load_file
 
 from helpers import box, full_sketch, model_of, rect_loop
-from recad_core.curves import Profile
-from recad_core.encoding import GUIDES
-from recad_core.models.box_denoiser import BoxDenoiser
-from recad_core.models.sketch_vae import encode_mean
-from recad_core.recad_json import save
-from recad_core.sketch import Sketch
-from recad_core.synth.generate import synthesize
+from recad_core.part.curves import Profile
+from recad_core.generation.encoding import GUIDES
+from recad_core.generation.networks.box_denoiser import BoxDenoiser
+from recad_core.generation.networks.sketch_vae import encode_mean
+from recad_core.part.recad_json import save
+from recad_core.part.sketch import Sketch
+from recad_core.data.synth.generate import synthesize
 from recad_core.training import TrainingError
 from recad_core.commands import train as train_command
 from recad_core.training.data import (RasterDataset, box_set_batches, guidance_histogram, load_training_data,
@@ -313,9 +313,9 @@ def test_torchrun_two_cpu_processes(data_dir: Path, tmp_path: Path) -> None:
 
 
 def test_the_stages_together_make_a_pipeline_folder_that_loads(data_dir: Path, vae_out: Path, tmp_path: Path) -> None:
-    from recad_core.diffusion import train_scheduler
+    from recad_core.generation.diffusion import train_scheduler
     from recad_core.options import Sampling
-    from recad_core.pipeline import INDEX_FILE, RecadPipeline
+    from recad_core.generation.pipeline import INDEX_FILE, RecadPipeline
 
     out = with_vae(vae_out, tmp_path)
     train_boxes(data_dir, out, steps=2, batch_size=8, network=BOX_NET, progress=False)

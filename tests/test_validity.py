@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from recad_core import recad_json
-from recad_core.curves import Profile
-from recad_core.deepcad import import_deepcad
-from recad_core.mesh_export import FORMATS
-from recad_core.model import Normalization
-from recad_core.sketch import Sketch
-from recad_core.solid import LoopSource
-from recad_core.synth.generate import synth_model
-from recad_core.validity import check_part, read_back
+from recad_core.part import recad_json
+from recad_core.part.curves import Profile
+from recad_core.data.deepcad import import_deepcad
+from recad_core.geometry.mesh_export import FORMATS
+from recad_core.part.model import Normalization
+from recad_core.part.sketch import Sketch
+from recad_core.geometry.solid import LoopSource
+from recad_core.data.synth.generate import synth_model
+from recad_core.geometry.validity import check_part, read_back
 
 from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 

@@ -1,4 +1,8 @@
 """The batch runners behind the commands, side by side: `generate` (recad generate),
 `mesh` (recad mesh) and `interpolate` (recad interpolate). Each writes files atomically,
 counts what it could not make by the reason `validity.check_part` gives, and returns (and
-writes) a summary; none of them imports argparse."""
+writes) a summary; none of them imports argparse.
+
+May import: everything in recad_core below the commands (`part`, `geometry`, `data`,
+`generation`, `options` and the base modules). Never `commands`, `training` or `evaluation`.
+"""

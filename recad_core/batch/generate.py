@@ -43,13 +43,13 @@ from tqdm import tqdm
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
-from ..mesh_export import EXPORT_FORMATS, STEP_FORMAT
+from ..generation.pipeline import STAGES, Generated, RecadPipeline
+from ..geometry.mesh_export import EXPORT_FORMATS, STEP_FORMAT
+from ..geometry.pieces import PieceRule, Verdict
+from ..geometry.step import require_ocp, step_of_checked
+from ..geometry.validity import CHECK_FORMAT
 from ..options import Conditioning, Sampling
-from ..pieces import PieceRule, Verdict
-from ..pipeline import STAGES, Generated, RecadPipeline
-from ..recad_json import SUFFIX, read_json, save
-from ..step import require_ocp, step_of_checked
-from ..validity import CHECK_FORMAT
+from ..part.recad_json import SUFFIX, read_json, save
 
 #: `recad generate --format`: a mesh format, or "json" for the *.recad.json files alone.
 JSON_ONLY = "json"

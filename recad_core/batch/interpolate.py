@@ -9,11 +9,11 @@ import numpy as np
 
 from .. import defaults
 from ..errors import ValidationError
-from ..model import CADModel, Extrusion
+from ..generation.pipeline import RecadPipeline
+from ..geometry.validity import check_part
 from ..options import Mode
-from ..pipeline import RecadPipeline
-from ..recad_json import SUFFIX, save
-from ..validity import check_part
+from ..part.model import CADModel, Extrusion
+from ..part.recad_json import SUFFIX, save
 
 IMAGE_SIZE = 256
 
@@ -36,7 +36,7 @@ def run_interpolate(pipeline: RecadPipeline, a: CADModel, b: CADModel, out: Path
     replaced by the frame's sketch in `mode`; none when that sketch is empty) and
     OUT/strip.png (all pictures side by side). A frame is buildable when its model passes
     `validity.check_part`."""
-    from ..preview import save_png
+    from ..geometry.preview import save_png
 
     i, j = extrusion
     if not 0 <= i < len(a):

@@ -14,13 +14,13 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .. import defaults
-from ..dataset import load_models
+from ..data.dataset import load_models
 from ..errors import RecadFileError
 from ..fileio import write_atomic
-from ..mesh_export import STEP_FORMAT
-from ..recad_json import model_id
-from ..solid import LoopSource
-from ..step import check_file, require_ocp
+from ..geometry.mesh_export import STEP_FORMAT
+from ..geometry.solid import LoopSource
+from ..geometry.step import check_file, require_ocp
+from ..part.recad_json import model_id
 
 SUMMARY_FILE = "summary.json"
 

@@ -1,15 +1,35 @@
 """The `recad` subcommands, one module per leaf command. Each module has
 `add_parser(subparsers)`, which registers the command with `set_defaults(run=run)`, and
 `run(args) -> int`; `add_commands` builds the tree: the top-level commands and the `data`
-and `bench` groups. Modules import torch and other heavy libraries only inside `run`."""
+and `bench` groups. Modules import torch and other heavy libraries only inside `run`.
+
+May import: anything in recad_core but `cli`; the rooms below hold the work, a command
+parses its arguments, calls one of them and prints."""
 
 from __future__ import annotations
 
 import argparse
 
-from . import (bench_all, bench_evaluate, bench_generate, bench_geometry, bench_samplers, bench_synth, compare,
-               evaluate, generate, import_deepcad, import_fusion360, interpolate, mesh, models, preview, stats, synth,
-               train)
+from . import (
+    bench_all,
+    bench_evaluate,
+    bench_generate,
+    bench_geometry,
+    bench_samplers,
+    bench_synth,
+    compare,
+    evaluate,
+    generate,
+    import_deepcad,
+    import_fusion360,
+    interpolate,
+    mesh,
+    models,
+    preview,
+    stats,
+    synth,
+    train,
+)
 
 #: `recad data ...`, in help order.
 DATA = (import_deepcad, import_fusion360, stats, compare, synth)

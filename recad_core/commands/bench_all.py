@@ -22,7 +22,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Every stage with its defaults (the evaluation at --eval-count)."""
-    from ..bench import bench_all
+    from ..evaluation.bench import bench_all
 
     result = bench_all(load_pipeline(args), protocol_of(args), eval_count=args.eval_count, seed=args.seed)
     write_json(args.json, result)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from .. import defaults
-from .evaluate import add_protocol_options, protocol_of
 from ..hardware import DEVICES
+from .evaluate import add_protocol_options, protocol_of
 from .shared import positive_int, write_json
 
 
@@ -21,7 +21,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import bench_evaluate, format_bench_evaluate
+    from ..evaluation.bench import bench_evaluate, format_bench_evaluate
 
     result = bench_evaluate(protocol_of(args), count=args.count, seed=args.seed)
     print(format_bench_evaluate(result), end="")

@@ -38,7 +38,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import bench_generate, format_bench_generate
+    from ..evaluation.bench import bench_generate, format_bench_generate
 
     sampling = Sampling(steps=args.steps, batch_size=args.batch_size, device=args.device,
                         allow_pieces=args.allow_pieces)

@@ -20,9 +20,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import bench_geometry, format_bench, synthetic_models
-    from ..dataset import load_models
-    from ..model import CADModel
+    from ..data.dataset import load_models
+    from ..evaluation.bench import bench_geometry, format_bench, synthetic_models
+    from ..part.model import CADModel
 
     if args.data:
         loaded = [item for _, item in load_models(model_paths(args.data)[: args.count])]

@@ -7,8 +7,14 @@ import argparse
 from pathlib import Path
 
 from .. import defaults
-from ..bench import (BASELINE, BENCH_SAMPLER_STEPS, BENCH_SAMPLERS, bench_samplers, format_bench_samplers,
-                     sampler_grid)
+from ..evaluation.bench import (
+    BASELINE,
+    BENCH_SAMPLER_STEPS,
+    BENCH_SAMPLERS,
+    bench_samplers,
+    format_bench_samplers,
+    sampler_grid,
+)
 from ..fileio import write_atomic
 from ..options import Mode, Sampler, Sampling
 from .bench_generate import _steps_list
@@ -51,7 +57,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluate import load_set  # lazy: torch
+    from ..evaluation.evaluate import load_set
 
     sampler_grid(args.samplers, args.steps_list)  # before anything loads
     if not Path(args.reference).is_dir():

@@ -21,7 +21,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import bench_synth, format_bench_synth
+    from ..evaluation.bench import bench_synth, format_bench_synth
 
     result = bench_synth(args.count, args.seed, args.workers)
     print(format_bench_synth(result), end="")

@@ -7,7 +7,7 @@ import json
 import sys
 
 from .. import defaults
-from ..dataset import compare_stats, format_comparison
+from ..data.dataset import compare_stats, format_comparison
 from .stats import stats_of
 
 

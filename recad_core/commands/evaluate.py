@@ -9,8 +9,18 @@ import time
 from pathlib import Path
 
 from .. import defaults
-from .shared import (UsageError, add_json_option, add_model_options, add_sampling_options, check_device,
-                     load_pipeline, output_dir, positive_int, sampling_of, write_json)
+from .shared import (
+    UsageError,
+    add_json_option,
+    add_model_options,
+    add_sampling_options,
+    check_device,
+    load_pipeline,
+    output_dir,
+    positive_int,
+    sampling_of,
+    write_json,
+)
 
 
 def _named_dir(text: str) -> tuple[str, str]:
@@ -38,7 +48,7 @@ def add_protocol_options(p: argparse.ArgumentParser) -> None:
 
 
 def protocol_of(args: argparse.Namespace):
-    from ..evaluate import Protocol  # lazy: torch
+    from ..evaluation.evaluate import Protocol
 
     check_device(args.device)
     exact = args.exact or (args.device == "cuda" and args.candidates is None)
@@ -75,7 +85,7 @@ def _print_progress(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import evaluate as ev
+    from ..evaluation import evaluate as ev
     from ..hardware import torch_hardware
 
     clock = time.perf_counter()

@@ -9,10 +9,17 @@ from pathlib import Path
 
 from .. import defaults
 from ..errors import RecadError, RecadFileError, ValidationError
-from ..mesh_export import EXPORT_FORMATS
+from ..geometry.mesh_export import EXPORT_FORMATS
 from ..options import Conditioning, Guidance, parse_guidance
-from .shared import (add_model_options, add_sampling_options, load_pipeline, output_dir, positive_int, sampling_of,
-                     weights_info)
+from .shared import (
+    add_model_options,
+    add_sampling_options,
+    load_pipeline,
+    output_dir,
+    positive_int,
+    sampling_of,
+    weights_info,
+)
 
 
 def _guidance(text: str) -> Guidance:
@@ -48,8 +55,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def read_boxes(path: str | Path) -> Conditioning:
     """A JSON list of {"min", "max", "direction", "op"} boxes in the user's units -> the
     normalized boxes and the normalization back to those units."""
-    from ..normalize import normalized_boxes
-    from ..recad_json import read_json
+    from ..data.normalize import normalized_boxes
+    from ..part.recad_json import read_json
 
     data = read_json(path, "boxes file ")
     try:
@@ -63,14 +70,14 @@ def conditioning_of(args: argparse.Namespace) -> Conditioning:
     if args.boxes:
         return read_boxes(args.boxes)
     if args.complete:
-        from ..recad_json import load
+        from ..part.recad_json import load
 
         return Conditioning(complete=load(args.complete))
     return Conditioning(extrusions=args.extrusions)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..batch.generate import format_summary, run_generate  # lazy: torch and diffusers
+    from ..batch.generate import format_summary, run_generate
 
     out = output_dir(args.out)
     conditioning = conditioning_of(args)

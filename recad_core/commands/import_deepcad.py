@@ -21,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     if not src.exists():
         raise UsageError(f"{src}: no such file or directory")
     out = output_dir(args.out)
-    from ..deepcad import import_deepcad  # lazy: only this command needs the importer
+    from ..data.deepcad import import_deepcad
 
     report = import_deepcad(src, out, split)
     print(f"imported {report['imported']} of {report['total']} models into {out}")

@@ -10,8 +10,9 @@ from pathlib import Path
 
 from .. import defaults
 from ..errors import ValidationError
-from ..recad_json import read_json
+from ..part.recad_json import read_json
 from .shared import UsageError, output_dir, positive_int, split_fractions
+
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("import-fusion360",
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     out = output_dir(args.out)
     if importlib.util.find_spec("scipy") is None:
         raise UsageError("the Fusion 360 importer needs scipy: pip install 'recad[fusion360]'")
-    from ..fusion360 import import_fusion360  # lazy: only this command needs the importer (and scipy)
+    from ..data.fusion360 import import_fusion360
 
     start = time.perf_counter()
     try:

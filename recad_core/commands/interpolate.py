@@ -27,8 +27,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..batch.interpolate import run_interpolate  # lazy: torch and diffusers
-    from ..recad_json import load
+    from ..batch.interpolate import run_interpolate
+    from ..part.recad_json import load
 
     out = output_dir(args.out)
     a, b = load(args.a), load(args.b)

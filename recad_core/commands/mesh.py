@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..mesh_export import EXPORT_FORMATS
-from ..solid import LoopSource
+from ..geometry.mesh_export import EXPORT_FORMATS
+from ..geometry.solid import LoopSource
 from .shared import model_paths, output_dir
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from .. import bundled, defaults
+from .. import defaults
+from ..generation import bundled
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:

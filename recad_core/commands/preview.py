@@ -25,10 +25,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..dataset import load_models
+    from ..data.dataset import load_models
     from ..errors import RecadFileError
-    from ..preview import PALETTE, grid, render, save_png
-    from ..validity import check_part
+    from ..geometry.preview import PALETTE, grid, render, save_png
+    from ..geometry.validity import check_part
 
     paths = model_paths(args.input)
     pick = np.random.default_rng(args.seed).permutation(len(paths))[: args.count]

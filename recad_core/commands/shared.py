@@ -9,14 +9,15 @@ import argparse
 import json
 from pathlib import Path
 
-from .. import bundled, defaults
-from ..dataset import iter_model_paths
+from .. import defaults
+from ..data.dataset import iter_model_paths
+from ..data.splits import check_fractions
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..fileio import write_atomic
+from ..generation import bundled
 from ..hardware import DEVICES
 from ..options import Mode, Sampler, Sampling
-from ..recad_json import SUFFIX
-from ..splits import check_fractions
+from ..part.recad_json import SUFFIX
 
 #: The exit code of a user error (and of argparse's own).
 EXIT_USAGE = 2
@@ -142,7 +143,7 @@ def weights_info(args: argparse.Namespace) -> dict:
 
 def load_pipeline(args: argparse.Namespace):
     """The pipeline --weights or --model names (default: the bundled defaults.MODEL) on --device."""
-    from ..pipeline import RecadPipeline
+    from ..generation.pipeline import RecadPipeline
 
     check_device(args.device)
     name = model_name(args)

@@ -6,8 +6,8 @@ import argparse
 import json
 import sys
 
-from ..dataset import dataset_stats, format_stats
-from ..recad_json import SUFFIX
+from ..data.dataset import dataset_stats, format_stats
+from ..part.recad_json import SUFFIX
 from .shared import UsageError
 
 

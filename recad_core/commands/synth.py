@@ -24,7 +24,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..synth.generate import synthesize  # lazy: only this command needs the generator
+    from ..data.synth.generate import synthesize
 
     out = output_dir(args.out)
     report = synthesize(args.count, args.seed, out, max_extrusions=args.max_extrusions, workers=args.workers,

@@ -12,8 +12,8 @@ import argparse
 from collections.abc import Callable
 
 from .. import defaults
-from ..training import STAGES
 from ..hardware import DEVICES
+from ..training import STAGES
 
 
 def _count(minimum: int) -> Callable[[str], int]:
@@ -81,7 +81,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..training import stages  # lazy: torch and diffusers load here
+    from ..training import stages
     from ..training.loop import process_rank
 
     common = {"seed": args.seed, "device": args.device, "n_max": args.n_max, "augment": args.augment,

@@ -4,6 +4,9 @@ every stage (`loop`) and the four stages (`stages`); the `recad train` command i
 
 This package's own import stays light (no torch) so the CLI can register `train` at
 start-up; `data`, `loop` and `stages` import torch.
+
+May import: the base modules, `options`, `part`, `geometry`, `data` and `generation`.
+Never `evaluation`, `batch` or `commands`.
 """
 
 from ..errors import RecadError

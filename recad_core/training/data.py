@@ -20,14 +20,14 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from ..augment import FLIP_CODES, SYMMETRIES, flip_raster, flip_sketch, transform_boxes
-from ..dataset import iter_model_paths, load_models
-from ..encoding import encode_model
+from ..data.dataset import iter_model_paths, load_models
 from ..errors import RecadFileError
-from ..model import CADModel
-from ..pieces import one_piece
-from ..sketch import Sketch
+from ..generation.encoding import encode_model
+from ..geometry.pieces import one_piece
+from ..part.model import CADModel
+from ..part.sketch import Sketch
 from . import TrainingError
+from .augment import FLIP_CODES, SYMMETRIES, flip_raster, flip_sketch, transform_boxes
 
 Arrays = dict[str, np.ndarray]
 

@@ -28,13 +28,13 @@ import torch
 from diffusers import AutoencoderKL
 
 from .. import defaults
-from ..diffusion import ddpm_loss, load_schedule, save_schedule, train_scheduler
-from ..models.box_denoiser import BoxDenoiser
-from ..models.sketch_denoiser import SketchDenoiser
-from ..models.sketch_vae import build_sketch_vae, encode_mean, vae_loss
-from ..pipeline import COMPONENTS, write_index
-from ..recad_json import read_json
-from ..retrieval import SketchRetrieval
+from ..generation.diffusion import ddpm_loss, load_schedule, save_schedule, train_scheduler
+from ..generation.networks.box_denoiser import BoxDenoiser
+from ..generation.networks.sketch_denoiser import SketchDenoiser
+from ..generation.networks.sketch_vae import build_sketch_vae, encode_mean, vae_loss
+from ..generation.pipeline import COMPONENTS, write_index
+from ..generation.retrieval import SketchRetrieval
+from ..part.recad_json import read_json
 from . import TrainingError
 from .data import RasterDataset, box_set_batches, guidance_histogram, load_training_data, raster_batches
 from .loop import RunConfig, process_rank, resolve_device, train

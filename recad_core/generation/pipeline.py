@@ -1,0 +1,523 @@
+"""RecadPipeline: the sketch VAE, the two denoisers, their noise schedule and the retrieval
+database, and the one entry point that composes them (unconditional, guided, box-conditional
+and completion), drawing candidates until a judge accepts one (`draw`), plus sketch
+interpolation.
+
+Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the latent
+sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
+default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
+decoded raster's contours (`Mode.CONTOUR`). A set's slots are grouped into boxes and their
+padding copies (`take_slots`), and its Booleans are built unions first, then subtracts. A
+sampled box is fitted to its sketch's material (`pieces.fit_to_sketch`), so a saved box is
+the extrusion's true extent.
+
+Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
+
+Saved layout (`save_pretrained` / `from_pretrained`): the index `recad_pipeline.json`
+(format version, `n_max`, and each component's folder), `vae/`, `box_denoiser/`,
+`sketch_denoiser/` (diffusers configs + safetensors), `scheduler/` (the diffusers config of
+the noise schedule the denoisers were trained on) and `retrieval/`. Loading never unpickles;
+a missing or corrupt file, or a folder without the index, is a RecadFileError that names it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+import torch
+
+from .. import defaults
+from ..errors import RecadFileError, ValidationError
+from ..fileio import write_atomic
+from ..geometry.pieces import Verdict, fills_face, fit_to_sketch
+from ..geometry.solid import Solid
+from ..options import Conditioning, Mode, Sampling
+from ..part.boxes import Direction, Op
+from ..part.model import CADModel, Extrusion, Normalization
+from ..part.recad_json import read_json
+from ..part.sketch import Sketch
+from . import encoding as enc
+from .bundled import INDEX_FILE, installed_folder
+from .connect import SKETCH_CHOICES, hold_together, pull_together
+from .diffusion import load_schedule, sample, save_schedule, steer, train_scheduler
+from .retrieval import SketchRetrieval
+
+#: The version of the layout a saved pipeline's index (bundled.INDEX_FILE) describes.
+FORMAT = "recad-pipeline"
+FORMAT_VERSION = 1
+#: Component -> its folder in a saved pipeline (the index records them; these are what we write).
+COMPONENTS = {"vae": "vae", "box_denoiser": "box_denoiser", "sketch_denoiser": "sketch_denoiser",
+              "scheduler": "scheduler", "retrieval": "retrieval"}
+#: The stages generate() times, in order (RecadPipeline.timings keys).
+STAGES = ("boxes", "sketches", "decode")
+#: A sampled box thinner than this along any axis is degenerate and dropped.
+MIN_BOX_SIZE = 0.01
+
+
+@dataclass(frozen=True)
+class Generated:
+    """One generated model, or why there is none; `solid` is its built solid where sampling
+    built it (`connect.hold_together`), so that checking it need not build it again."""
+
+    model: CADModel | None
+    reason: str | None = None
+    solid: Solid | None = None
+
+
+@dataclass
+class Drawn:
+    """One model's outcome of `RecadPipeline.draw`: the last verdict (one asking for a
+    redraw when the model ran out of candidates), how many candidates were drawn, and the
+    reasons of every candidate the judge sent back."""
+
+    index: int
+    verdict: Verdict
+    candidates: int
+    dropped: Counter = field(default_factory=Counter)
+
+
+T = TypeVar("T")
+
+#: judge(model index, candidate) -> Verdict
+Judge = Callable[[int, Generated], Verdict]
+
+
+def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
+    """The noise stream of candidate `candidate` of model `index`."""
+    return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
+
+
+def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given: int,
+               make: Callable[[int], T | None]) -> list[tuple[int, T]]:
+    """The slots one sampled set's new items (source >= n_given) are built from, and what
+    `make` built of each. The networks cannot tell an item's padding copies from other items
+    of its direction and op, so the new items' slots are grouped into boxes and their copies
+    (`encoding.copy_groups`), and each new item of a kind takes one of that kind's groups,
+    largest first: the first of its slots that `make` builds something of. Fewer groups than
+    items give fewer extrusions."""
+    wanted = Counter(enc.guidance_of(guide[source.index(i)]) for i in set(source) if i >= n_given)
+    slots = [slot for slot, i in enumerate(source) if i >= n_given]
+    taken = []
+    for group in enc.copy_groups(coords[slots], guide[slots], enc.DUPLICATE_TOLERANCE):
+        kind = enc.guidance_of(guide[slots[group[0]]])
+        if wanted[kind] == 0:
+            continue
+        for slot in (slots[row] for row in group):
+            made = make(slot)
+            if made is not None:
+                taken.append((slot, made))
+                wanted[kind] -= 1
+                break
+    return taken
+
+
+def _load_part(cls, folder: Path):
+    if not (folder / "config.json").is_file():
+        raise RecadFileError(f"{folder}: missing config.json (not a trained RECAD component)")
+    try:
+        return cls.from_pretrained(str(folder), use_safetensors=True, low_cpu_mem_usage=False)
+    # diffusers raises OSError for missing, unreadable or corrupt files and configs, the
+    # constructors ValueError / TypeError for bad config values, torch RuntimeError for tensors
+    # of the wrong shape
+    except (OSError, ValueError, TypeError, RuntimeError) as exc:
+        raise RecadFileError(f"{folder}: cannot load weights ({type(exc).__name__}: {exc})") from None
+
+
+def write_index(root: str | Path, n_max: int) -> None:
+    """The index that makes `root` a pipeline folder `from_pretrained` accepts."""
+    index = {"format": FORMAT, "version": FORMAT_VERSION, "n_max": int(n_max), "components": COMPONENTS}
+    write_atomic(Path(root) / INDEX_FILE, json.dumps(index, indent=2) + "\n")
+
+
+def read_index(root: Path) -> tuple[dict[str, Path], int]:
+    """Each component's folder and n_max, from a pipeline folder's index; an old or foreign folder is
+    a RecadFileError naming what is missing."""
+    path = root / INDEX_FILE
+    if not path.is_file():
+        present = [name for name in COMPONENTS if (root / name).is_dir()]
+        why = (f"it has {', '.join(present)} but no {INDEX_FILE} (saved by an older RECAD, or not a complete "
+               f"pipeline): re-run the training stages into it, or save it with RecadPipeline.save_pretrained"
+               if present else f"no {INDEX_FILE} and none of {', '.join(COMPONENTS)}")
+        raise RecadFileError(f"{root}: not a RECAD pipeline folder ({why})")
+    index = read_json(path, "pipeline index ")
+    if not isinstance(index, dict) or index.get("format") != FORMAT:
+        raise RecadFileError(f"{path}: not a RECAD pipeline index (no \"format\": \"{FORMAT}\")")
+    if index.get("version") != FORMAT_VERSION:
+        raise RecadFileError(f"{path}: pipeline format version {index.get('version')!r}; this RECAD reads "
+                             f"version {FORMAT_VERSION}")
+    components = index.get("components")
+    if not isinstance(components, dict):
+        raise RecadFileError(f"{path}: \"components\" must be an object of component folders")
+    missing = [name for name in COMPONENTS if not isinstance(components.get(name), str)]
+    if missing:
+        raise RecadFileError(f"{path}: no folder given for {', '.join(missing)}")
+    folders = {name: root / components[name] for name in COMPONENTS}
+    absent = [f"{name} ({folder})" for name, folder in folders.items() if not folder.is_dir()]
+    if absent:
+        raise RecadFileError(f"{root}: missing component folder(s): {', '.join(absent)}")
+    if not isinstance(index.get("n_max"), int):
+        raise RecadFileError(f"{path}: \"n_max\" must be an integer")
+    return folders, index["n_max"]
+
+
+class RecadPipeline:
+    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, schedule=None,
+                 device: str = defaults.DEVICE):
+        """`schedule` is the diffusers DDPMScheduler the denoisers were trained on (default:
+        the schedule of new training runs, `diffusion.train_scheduler()`)."""
+        self.vae = vae.to(device).eval()
+        self.box_denoiser = box_denoiser.to(device).eval()
+        self.sketch_denoiser = sketch_denoiser.to(device).eval()
+        self.retrieval = retrieval
+        self.schedule = schedule if schedule is not None else train_scheduler()
+        self.device = device
+        #: Seconds spent per stage ("boxes", "sketches", "decode") by generate(), summed over calls.
+        self.timings: Counter = Counter()
+        self.n_max = int(box_denoiser.config.n_max)
+        hist = box_denoiser.config.guidance_histogram or []
+        self._guidance_sets = [[(Direction(d), Op(o)) for d, o in items] for _, items in hist]
+        counts = np.array([c for c, _ in hist], float)
+        self._guidance_p = counts / counts.sum() if len(counts) else counts
+
+    # --- loading -----------------------------------------------------------------------
+
+    @classmethod
+    def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE) -> "RecadPipeline":
+        """Load a saved pipeline; with no path, the default bundled model (`defaults.MODEL`; no network)."""
+        from diffusers import AutoencoderKL
+
+        from .networks.box_denoiser import BoxDenoiser
+        from .networks.sketch_denoiser import SketchDenoiser
+
+        root = Path(path) if path is not None else installed_folder(defaults.MODEL)
+        if not root.is_dir():
+            raise RecadFileError(f"{root}: no such pipeline folder")
+        folders, n_max = read_index(root)
+        box_denoiser = _load_part(BoxDenoiser, folders["box_denoiser"])
+        if int(box_denoiser.config.n_max) != n_max:
+            raise RecadFileError(f"{root / INDEX_FILE}: n_max {n_max}, but the box denoiser has "
+                                 f"{box_denoiser.config.n_max} slots")
+        return cls(_load_part(AutoencoderKL, folders["vae"]), box_denoiser,
+                   _load_part(SketchDenoiser, folders["sketch_denoiser"]), SketchRetrieval.load(folders["retrieval"]),
+                   load_schedule(folders["scheduler"]), device)
+
+    def save_pretrained(self, path: str | Path) -> None:
+        """Every component, then the index (so a half-written folder does not load)."""
+        root = Path(path)
+        self.vae.save_pretrained(str(root / COMPONENTS["vae"]))
+        self.box_denoiser.save_pretrained(str(root / COMPONENTS["box_denoiser"]))
+        self.sketch_denoiser.save_pretrained(str(root / COMPONENTS["sketch_denoiser"]))
+        save_schedule(self.schedule, root / COMPONENTS["scheduler"])
+        self.retrieval.save(root / COMPONENTS["retrieval"])
+        write_index(root, self.n_max)
+
+    # --- the pieces ---------------------------------------------------------------------
+
+    def _guidance_choices(self, at_least: int = 1, exactly: int | None = None) -> list[int]:
+        """Indices of the training histogram's (direction, op) sets with at least, or exactly, n items."""
+        ok = [i for i, s in enumerate(self._guidance_sets) if (len(s) == exactly if exactly else len(s) >= at_least)]
+        if not ok:
+            wanted = f"exactly {exactly}" if exactly else f"{at_least} or more"
+            raise ValidationError(f"the model never saw a part with {wanted} extrusions")
+        return ok
+
+    def _guidance_set(self, rng: np.random.Generator, at_least: int = 1,
+                      exactly: int | None = None) -> list[tuple[Direction, Op]]:
+        """A (direction, op) set drawn from the training histogram (with at least, or exactly, n items)."""
+        ok = self._guidance_choices(at_least, exactly)
+        p = self._guidance_p[ok] / self._guidance_p[ok].sum()
+        return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
+
+    def _sample_coords(self, guide: torch.Tensor, sources: list[list[int]], sampling: Sampling,
+                       generators: list[torch.Generator], known: torch.Tensor | None = None,
+                       mask: torch.Tensor | None = None, n_given: int = 0) -> torch.Tensor:
+        """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
+        `_assemble` takes of the boxes predicted so far (`take_slots`), and each given item's
+        first slot, are pulled into contact as they are denoised."""
+        guides = guide.numpy()
+        movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
+
+        is_union = guides[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
+        # a set with one union item has nothing to pull together
+        several = [len({i for slot, i in enumerate(src) if is_union[b, slot]}) > 1 for b, src in enumerate(sources)]
+
+        def unions(x0: torch.Tensor) -> torch.Tensor:
+            taken = torch.zeros(guide.shape[:2], dtype=torch.bool)
+            for b, source in enumerate(sources):
+                if not several[b]:
+                    continue
+                slots = [source.index(i) for i in range(n_given)]
+                slots += [slot for slot, _ in take_slots(x0[b].numpy(), guides[b], source, n_given, lambda s: s)]
+                for slot in slots:
+                    taken[b, slot] = bool(is_union[b, slot])
+            return taken
+
+        def connected(x0):
+            return pull_together(x0, unions(x0), movable, strength=sampling.connect)
+
+        def eps(x, t):
+            e = self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
+            return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
+
+        coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
+                        steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
+        if sampling.connect == 0:
+            return coords
+        return pull_together(coords, unions(coords), movable, strength=1.0)
+
+    def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
+                        known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+        def eps(x, t):
+            return self.sketch_denoiser(x.to(self.device), boxes.to(self.device), t.to(self.device)).cpu()
+
+        scale = float(self.sketch_denoiser.config.latent_scale)
+        shape = (boxes.shape[0], self.n_max, 3, 4, 4)
+        known = None if known is None else known / scale
+        return sample(eps, shape, generators, kind=sampling.sampler, steps=sampling.steps, schedule=self.schedule,
+                      known=known, known_mask=mask) * scale
+
+    @torch.no_grad()
+    def encode_sketches(self, rasters: np.ndarray) -> torch.Tensor:
+        """VAE posterior means (K, 3, 4, 4) of boolean rasters (K, 32, 32)."""
+        from .networks.sketch_vae import encode_mean
+
+        x = torch.as_tensor(np.asarray(rasters, np.float32))[:, None].to(self.device)
+        return encode_mean(self.vae, x).cpu()
+
+    @torch.no_grad()
+    def decode_sketches(self, latents: torch.Tensor, mode: Mode) -> list[Sketch | None]:
+        """Sketches of latents (K, 3, 4, 4): the nearest training sketch, or the decoded raster
+        (None where it is empty)."""
+        if Mode(mode) is Mode.RETRIEVAL:
+            return [self.retrieval.sketch(int(i)) for i in self.retrieval.nearest(latents)[:, 0]]
+        from .networks.sketch_vae import decode_raster
+
+        rasters = decode_raster(self.vae, latents.to(self.device)).cpu().numpy()
+        return [Sketch(r) if r.any() else None for r in rasters]
+
+    # --- generation ---------------------------------------------------------------------
+
+    def check_options(self, sampling: Sampling, conditioning: Conditioning) -> None:
+        """Raise a ValidationError when this model cannot sample with these options."""
+        if sampling.device != self.device:
+            raise ValidationError(f"the options ask for device {sampling.device}, the pipeline is loaded on "
+                                  f"{self.device}")
+        if sampling.guidance is not None and (conditioning.boxes is not None or conditioning.complete is not None
+                                              or conditioning.extrusions is not None):
+            raise ValidationError("guidance fixes the extrusions itself: give it without boxes, a partial model "
+                                  "or a number of extrusions")
+        given = conditioning.boxes if conditioning.boxes is not None else sampling.guidance
+        if given is not None and len(given) > self.n_max:
+            raise ValidationError(f"{len(given)} extrusions asked for, this model handles at most {self.n_max}")
+        n = conditioning.extrusions
+        if n is not None and not 1 <= n <= self.n_max:
+            raise ValidationError(f"{n} extrusions asked for; this model makes 1 to {self.n_max}")
+        if n is not None:
+            self._guidance_choices(exactly=n)
+        if conditioning.complete is not None:
+            if len(conditioning.complete) >= self.n_max:
+                raise ValidationError(f"the partial model already has {len(conditioning.complete)} extrusions "
+                                      f"(at most {self.n_max})")
+            self._guidance_choices(at_least=len(conditioning.complete) + 1)
+
+    def generate(self, count: int, *, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
+                 conditioning: Conditioning = Conditioning(), start: int = 0) -> list[Generated]:
+        """The first candidates of models start .. start+count-1 of `seed`, in batches of
+        `sampling.batch_size`, with no judge. Model i draws its noise from (seed, i) alone.
+        With `sampling.guidance` the number and kinds of extrusions are given; `conditioning`
+        gives their number only (the kinds are drawn from the training parts with that
+        many), or the boxes (only sketches are sampled), or a partial model whose
+        extrusions are kept and added to."""
+        self.check_options(sampling, conditioning)
+        results: list[Generated] = []
+        for first in range(start, start + count, sampling.batch_size):
+            indices = list(range(first, min(first + sampling.batch_size, start + count)))
+            results += self._batch(indices, seed, sampling, conditioning, 0)
+        return results
+
+    def draw(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
+             judge: Judge) -> list[Drawn]:
+        """Models `indices`, in batches of `sampling.batch_size` taken in order: each batch
+        samples candidate 0 of all its models, then candidate 1 of those the judge wants
+        drawn again, and so on, up to `sampling.max_candidates`. A model's outcome depends
+        on (seed, its index) and its batch alone, so a batch sampled again gives it again."""
+        self.check_options(sampling, conditioning)
+        out: list[Drawn] = []
+        for first in range(0, len(indices), sampling.batch_size):
+            batch = {i: Drawn(i, Verdict(), 0) for i in indices[first:first + sampling.batch_size]}
+            pending = list(batch)
+            for candidate in range(sampling.max_candidates):
+                if not pending:
+                    break
+                results = self._batch(pending, seed, sampling, conditioning, candidate)
+                again = []
+                for i, generated in zip(pending, results):
+                    drawn = batch[i]
+                    drawn.verdict, drawn.candidates = judge(i, generated), candidate + 1
+                    if drawn.verdict.redraw:
+                        drawn.dropped[drawn.verdict.reason] += 1
+                        again.append(i)
+                pending = again
+            out += batch.values()
+        return out
+
+    def _items(self, rng: np.random.Generator, sampling: Sampling, conditioning: Conditioning,
+               fixed: list[Extrusion]) -> list[tuple[Direction, Op]]:
+        """The (direction, op) of each extrusion of one model: given, or drawn from the histogram."""
+        if conditioning.boxes is not None:
+            return [(x.direction, x.op) for x in conditioning.boxes]
+        if sampling.guidance is not None:
+            return list(sampling.guidance)
+        if not fixed:
+            return self._guidance_set(rng, exactly=conditioning.extrusions)
+        items = [(e.box.direction, e.box.op) for e in fixed]
+        drawn = self._guidance_set(rng, len(fixed) + 1)  # a whole part with more extrusions
+        extra = list(drawn)
+        for item in items:
+            if item in extra:
+                extra.remove(item)
+        return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
+
+    def _batch(self, indices: list[int], seed: int, sampling: Sampling, conditioning: Conditioning,
+               candidate: int) -> list[Generated]:
+        n = len(indices)
+        boxes = conditioning.boxes
+        rngs = [candidate_rng(seed, i, candidate) for i in indices]
+        generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
+        fixed = [] if conditioning.complete is None else list(conditioning.complete.extrusions)
+        given = fixed or list(boxes or [])
+        sources, guides = [], []
+        known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
+        known = np.zeros((n, self.n_max), bool)
+        for b, rng in enumerate(rngs):
+            items = self._items(rng, sampling, conditioning, fixed)
+            source = [int(i) for i in enc.padded_sources(len(items), self.n_max, rng)]
+            sources.append(source)
+            guides.append([enc.guidance_vector(*items[i]) for i in source])
+            for slot, i in enumerate(source):
+                if i < len(given):
+                    known_coords[b, slot] = enc.box_coords(given[i] if boxes is not None else given[i].box)
+                    known[b, slot] = True
+        guide = torch.as_tensor(np.asarray(guides, np.float32))
+        clock = time.perf_counter()
+        if boxes is not None:
+            coords = torch.as_tensor(known_coords)
+        else:
+            mask = torch.as_tensor(known)[..., None] if fixed else None
+            coords = self._sample_coords(guide, sources, sampling, generators,
+                                         torch.as_tensor(known_coords) if fixed else None, mask, len(fixed))
+        clock = self._lap("boxes", clock)
+        known_latents = mask = None
+        if fixed:
+            fixed_latents = self.encode_sketches(np.stack([e.sketch.raster for e in fixed]))
+            known_latents = torch.zeros((n, self.n_max, 3, 4, 4))
+            for b, source in enumerate(sources):
+                for slot, i in enumerate(source):
+                    if i < len(fixed):
+                        known_latents[b, slot] = fixed_latents[i]
+            mask = torch.as_tensor(known)[..., None, None, None]
+        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known_latents, mask)
+        clock = self._lap("sketches", clock)
+        sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
+        rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
+        out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[rows[b]], choices[rows[b]],
+                              sampling.mode, sources[b], given, conditioning.normalization, seed, i, candidate)
+               for b, i in enumerate(indices)]
+        self._lap("decode", clock)
+        return out
+
+    def _sketches_and_choices(self, latents: torch.Tensor,
+                              sampling: Sampling) -> tuple[list[Sketch | None], list[list[int]]]:
+        """Each latent's sketch (`decode_sketches`) and, where a part in pieces may take others
+        (with `connect`), the database indices of the near ones it may take instead
+        (`near_sketches`), SKETCH_CHOICES in all with its own: in retrieval mode its
+        next-nearest training sketches, in contour mode its nearest training latents."""
+        mode = Mode(sampling.mode)
+        if sampling.connect == 0:
+            return self.decode_sketches(latents, mode), [[]] * len(latents)
+        ranked = self.retrieval.nearest(latents, SKETCH_CHOICES).tolist()
+        if mode is Mode.RETRIEVAL:
+            return [self.retrieval.sketch(r[0]) for r in ranked], [r[1:] for r in ranked]
+        return self.decode_sketches(latents, mode), [r[:-1] for r in ranked]
+
+    def near_sketches(self, indices: list[int], mode: Mode) -> list[Sketch]:
+        """Retrieval database entries as sketches of `mode`: their vector loops, or the contours
+        of their latents' decoded rasters (so a contour-mode part stays made of decoded
+        rasters); empty decodings are left out."""
+        if Mode(mode) is Mode.RETRIEVAL or not indices:
+            return [self.retrieval.sketch(j) for j in indices]
+        latents = self.retrieval.latents[indices].reshape(len(indices), 3, 4, 4)
+        return [s for s in self.decode_sketches(latents, mode) if s is not None]
+
+    def _lap(self, stage: str, since: float) -> float:
+        now = time.perf_counter()
+        self.timings[stage] += now - since
+        return now
+
+    def _assemble(self, coords, guide, sketches, choices, mode, source, given, normalization, seed, index,
+                  candidate) -> Generated:
+        """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
+        when box-conditional) keep their order and values; the sampled items take their slots by
+        `take_slots`, the first with a usable box and sketch, the box fitted to the sketch.
+        Sampled items follow, unions first. A model in pieces may take other near sketches
+        (`choices`: database entries for each slot, `near_sketches`) where they join it
+        (`connect.hold_together`)."""
+        extrusions, slots = [], []
+        for i, item in enumerate(given):
+            if isinstance(item, Extrusion):
+                extrusions.append(item)
+                slots.append(None)
+                continue
+            slot = source.index(i)
+            if sketches[slot] is None:
+                return Generated(None, "empty sketch")
+            extrusions.append(Extrusion(item, sketches[slot]))
+            slots.append(slot)
+
+        def fitted(slot: int, sketch: Sketch | None) -> Extrusion | None:
+            box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
+            return fit_to_sketch(box, sketch, MIN_BOX_SIZE) if box is not None and sketch is not None else None
+
+        new = take_slots(coords, guide, source, len(given), lambda slot: fitted(slot, sketches[slot]))
+        new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
+        extrusions += [extrusion for _, extrusion in new]
+        slots += [slot for slot, _ in new]
+        if given and isinstance(given[0], Extrusion) and not new:
+            return Generated(None, "nothing added")
+        if not extrusions or extrusions[0].box.op is not Op.UNION:
+            return Generated(None, "no union box")
+
+        def alternatives(e: int) -> list[Extrusion]:
+            slot = slots[e]
+            if slot is None:
+                return []
+            others = self.near_sketches(choices[slot], mode)
+            if e < len(given):  # a given box: only sketches that fill it (`PieceRule`)
+                return [Extrusion(given[e], sketch) for sketch in others if fills_face(sketch)]
+            return [x for x in (fitted(slot, sketch) for sketch in others) if x is not None]
+
+        provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
+        model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}")
+        if not any(choices):
+            return Generated(model)
+        model, solid = hold_together(model, alternatives)
+        near = [e for e, (own, kept) in enumerate(zip(extrusions, model.extrusions)) if own is not kept]
+        if near:  # the extrusions that took a near sketch in place of their latent's own
+            model = replace(model, provenance={**provenance, "near_sketches": near})
+        return Generated(model, solid=solid)
+
+    # --- interpolation ------------------------------------------------------------------
+
+    def interpolate(self, a: Sketch, b: Sketch, count: int, *,
+                    mode: Mode = Mode(defaults.INTERPOLATE_MODE)) -> list[Sketch | None]:
+        """`count` sketches from a to b along the straight line between their latents."""
+        za, zb = self.encode_sketches(np.stack([a.raster, b.raster]))
+        ts = torch.linspace(0.0, 1.0, count)[:, None, None, None]
+        return self.decode_sketches(za * (1 - ts) + zb * ts, mode)

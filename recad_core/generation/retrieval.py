@@ -1,0 +1,92 @@
+"""Sketch retrieval: the training sketches' VAE latents with their vector loops. A generated
+latent takes its nearest neighbour's loops (Euclidean, as the paper), so the solid gets
+clean curves instead of traced pixels.
+
+On disk: `latents.safetensors` (tensor "latents", float32 (M, 48)) and `sketches.json.gz`
+(a JSON list of M `Sketch.to_dict()` entries, same order). Nothing is unpickled.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import zlib
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file
+from safetensors.torch import save as safetensors_bytes
+
+from ..errors import RecadFileError, ValidationError
+from ..fileio import write_atomic
+from ..part.sketch import Sketch
+
+LATENTS_FILE, SKETCHES_FILE = "latents.safetensors", "sketches.json.gz"
+
+
+class SketchRetrieval:
+    def __init__(self, latents: torch.Tensor, sketches: list[dict], *, source: str = "retrieval database") -> None:
+        """`source` names where the sketches came from in the error about a malformed one."""
+        if not isinstance(sketches, list) or not all(isinstance(s, dict) for s in sketches):
+            raise ValidationError("retrieval sketches must be a list of sketch objects")
+        if latents.ndim != 2 or latents.shape[0] != len(sketches) or not sketches:
+            raise ValidationError(f"retrieval database needs M latents for M sketches, got "
+                                  f"{tuple(latents.shape)} and {len(sketches)}")
+        if latents.is_complex() or not torch.isfinite(latents).all():
+            raise ValidationError("retrieval latents must be finite real numbers")
+        self.latents = latents.float()
+        self._entries = sketches
+        self._source = source
+        self._cache: dict[int, Sketch] = {}
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def nearest(self, latents: torch.Tensor, k: int = 1) -> torch.Tensor:
+        """Indices (K, k) of the k nearest database latents to each row of `latents` (K, 48),
+        nearest first."""
+        distances = torch.cdist(latents.float().reshape(len(latents), -1), self.latents)
+        return distances.topk(min(k, len(self)), dim=1, largest=False).indices
+
+    def sketch(self, index: int) -> Sketch:
+        """Entry `index` as a Sketch (parsed on first use); a malformed entry is a RecadFileError."""
+        if index not in self._cache:
+            try:
+                self._cache[index] = Sketch.from_dict(self._entries[index])
+            except ValidationError as exc:
+                raise RecadFileError(f"{self._source}: sketch {index}: {exc}") from None
+        return self._cache[index]
+
+    def save(self, folder: str | Path) -> None:
+        folder = Path(folder)
+        write_atomic(folder / LATENTS_FILE, safetensors_bytes({"latents": self.latents.contiguous()}))
+        entries = json.dumps(self._entries, separators=(",", ":")).encode("utf-8")
+        write_atomic(folder / SKETCHES_FILE, gzip.compress(entries, mtime=0))
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "SketchRetrieval":
+        folder = Path(folder)
+        latents_path, sketches_path = folder / LATENTS_FILE, folder / SKETCHES_FILE
+        for path in (latents_path, sketches_path):
+            if not path.is_file():
+                raise RecadFileError(f"retrieval database incomplete: {path} is missing")
+        try:
+            tensors = load_file(str(latents_path))
+        except (SafetensorError, OSError) as exc:
+            raise RecadFileError(f"{latents_path}: not a readable safetensors file ({exc})") from None
+        if "latents" not in tensors:
+            raise RecadFileError(f"{latents_path}: no tensor named 'latents'")
+        try:
+            entries = json.loads(gzip.decompress(sketches_path.read_bytes()))
+        except (OSError, EOFError, zlib.error) as exc:  # BadGzipFile is an OSError
+            raise RecadFileError(f"{sketches_path}: not a readable gzip file ({exc})") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise RecadFileError(f"{sketches_path}: not readable JSON ({exc})") from None
+        except RecursionError:
+            raise RecadFileError(f"{sketches_path}: not readable JSON (nested too deeply)") from None
+        latents = tensors["latents"]
+        try:
+            return cls(latents, entries, source=str(sketches_path))
+        except ValidationError as exc:
+            raise RecadFileError(f"retrieval database in {folder}: {exc}") from None

@@ -1,0 +1,189 @@
+"""Where sketches become solids: sketch -> CrossSection on the box face -> prism over
+the box's height -> ordered Booleans -> one watertight manifold.
+
+`build_solid` returns an invalid model with a reason instead of raising: manifold3d reports
+no error for geometry it cannot make sense of (its `status()` only covers construction), so
+emptiness and volume are checked after every Boolean. Exceptions are RECAD bugs and surface.
+
+Why the prisms are cleaned before the Booleans (issue 10): manifold3d's Booleans are exact,
+with a symbolic perturbation that merges faces which coincide *exactly* (a union of two
+boxes sharing a face is one box). Planes that a CAD model means to share but that come out
+1e-16 apart (the same coordinate reached through two sketch frames) are kept as two sheets
+instead, and so are outlines of one sketch that meet along a seam sampled twice. Such a
+part is a manifold to manifold3d, but once its mesh is exported (float32 in STL) and
+coincident vertices are welded, the sheets fall onto each other and leave edges with four
+or more faces. So, in `extrusion_solid`:
+
+- every prism vertex is snapped to a grid of GRID normalized units: coordinates that agree
+  to within the grid become identical, and manifold3d's perturbation merges them;
+- a sketch's material is closed on its face (grown and shrunk back by CLOSE), so that
+  seams, gaps and slivers thinner than 2 * CLOSE between its regions fill in;
+- every prism carries a manifold3d tolerance of a quarter step, so each Boolean collapses
+  the edges much shorter than the grid that it creates where nearly coincident faces cross;
+- outlines of a raster sketch that touch at a point (8-connected pixels) are joined by a
+  neck; vector outlines that do are left alone, as two solids sharing an edge are.
+
+Solids that touch only along an edge by design (two cubes sharing an edge) stay pinched: no
+tolerance tells merged from apart there, and `validity.check_part` reports them.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from manifold3d import CrossSection, FillRule, JoinType, Manifold, OpType
+
+from ..part.boxes import ExtrusionBox, Op, frame_matrix
+from ..part.model import CADModel, Extrusion
+from ..part.sketch import Sketch
+from .contours import extract_cross_section, join_pinches
+
+#: Smallest volume (normalized units, the model spans [-1, 1]^3) a valid solid may have.
+MIN_VOLUME = 1e-9
+#: Grid (normalized units) every prism vertex is snapped to: 2^-20, about a millionth of
+#: the model's half-size. A power of two keeps every grid point of [-1, 1] exact in float32,
+#: the precision STL stores. Finer grids leave vertices that the read-back weld (1e-8)
+#: merges once a part is written in source units. Measured on the 296 DeepCAD samples
+#: (normalized / source units valid): 2^-18 293 / 293, 2^-20 293 / 293, 2^-22 293 / 289,
+#: 2^-24 292 / 244.
+GRID = 2.0**-20
+#: A sketch's material is grown and shrunk back by this much (normalized units of its
+#: face): gaps and slivers between its regions thinner than twice this fill in. Two grid
+#: steps, so that outlines the snap would make touch are merged first.
+CLOSE = 2.0 * GRID
+#: manifold3d tolerance of every prism, inherited by the Booleans, which collapse the edges
+#: shorter than it that they make where nearly coincident faces cross. A quarter step: the
+#: prisms' own edges are at least a step long, but after the snap a vertex can lie 0.29
+#: steps from another outline (measured), which a tolerance of half a step pinches.
+TOLERANCE = GRID / 4
+#: Half-diagonal (normalized units) of the neck that joins raster outlines which still touch
+#: at a point once on the grid (contour extraction's quarter-pixel necks are finer than
+#: the grid on a face narrower than about 32 * 4 grid steps, or squashed by its aspect).
+RASTER_NECK = 4.0 * GRID
+
+
+class LoopSource(str, enum.Enum):
+    """Which loops a sketch is built from."""
+
+    AUTO = "auto"        # vector profiles when present, else contour extraction
+    CONTOUR = "contour"  # contour extraction of the finest raster, even when vectors exist
+
+
+def _from_profiles(sketch: Sketch, source: LoopSource) -> bool:
+    """Whether the sketch is built from its vector profiles (else from its raster's contours)."""
+    return bool(sketch.profiles) and source is LoopSource.AUTO
+
+
+def unit_cross_section(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> CrossSection:
+    """The sketch's material in unit-square coordinates of its box face."""
+    if _from_profiles(sketch, LoopSource(source)):
+        regions = [CrossSection(polys, FillRule.EvenOdd) for polys in sketch.unit_polygons()]
+        return CrossSection.batch_boolean(regions, OpType.Add)
+    return extract_cross_section(sketch.finest_raster)
+
+
+def snap(points: np.ndarray) -> np.ndarray:
+    """Coordinates rounded to the nearest multiple of GRID."""
+    return np.round(points / GRID) * GRID
+
+
+def face_section(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> CrossSection:
+    """A unit-square section mapped onto the box face (world u, v), closed by CLOSE and
+    snapped to the grid; a `raster` section's outlines that touch at a point are joined.
+
+    The map is t -> lo * (1 - t) + hi * t, exact at t = 0 and 1, so a full sketch covers
+    exactly the face. The closing uses mitred joins, which give back every corner of an
+    outline; round joins would add arcs of vertices closer than the grid (measured: 289
+    instead of 293 of the 296 DeepCAD samples valid, 273 instead of 293 in source units).
+    Vector outlines that touch at a point stay so: extruded, they are two solids sharing an
+    edge."""
+    u0, u1, v0, v1 = box.face_bounds
+    lo, hi = np.array([u0, v0]), np.array([u1, v1])
+
+    def place(t: np.ndarray) -> np.ndarray:
+        return lo * (1.0 - t) + hi * t
+
+    closed = section.warp_batch(place).offset(CLOSE, JoinType.Miter).offset(-CLOSE, JoinType.Miter)
+    snapped = closed.warp_batch(snap)
+    return join_pinches(snapped, RASTER_NECK) if raster else snapped
+
+
+def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> Manifold:
+    """Prism of a unit-square section on the box face (`face_section`), over the box's
+    height, with its vertices on the GRID and TOLERANCE as its tolerance, so extrusions that
+    share a face or a plane share it exactly (no sliver gap that would leave them as two
+    sheets)."""
+    h0, h1 = box.height_range
+
+    def lift(p: np.ndarray) -> np.ndarray:
+        # (u, v) are on the grid already, up to Clipper's rounding (1e-8)
+        out = p.copy()
+        out[:, 2] = h0 * (1.0 - p[:, 2]) + h1 * p[:, 2]
+        return snap(out)
+
+    prism = Manifold.extrude(face_section(box, section, raster=raster), 1.0).warp_batch(lift)
+    prism = prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))]))
+    return prism.set_tolerance(TOLERANCE)
+
+
+def extrusion_prism(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> Manifold:
+    """One extrusion's prism, as `build_solid` makes it (empty when its sketch is)."""
+    source = LoopSource(source)
+    section = unit_cross_section(ext.sketch, source)
+    return extrusion_solid(ext.box, section, raster=not _from_profiles(ext.sketch, source))
+
+
+@dataclass(frozen=True, eq=False)
+class Solid:
+    """A built model: the manifold when valid, else the reason it is not (a short category
+    for counting, e.g. "empty solid") and a detail saying where."""
+
+    manifold: Manifold | None
+    reason: str | None = None
+    detail: str = ""
+
+    @property
+    def valid(self) -> bool:
+        return self.reason is None
+
+    @property
+    def volume(self) -> float:
+        return self.manifold.volume() if self.manifold is not None else 0.0
+
+
+def _problem(solid: Manifold) -> str | None:
+    if solid.status().name != "NoError":
+        return f"manifold error {solid.status().name}"
+    if solid.is_empty() or solid.volume() <= MIN_VOLUME:
+        return "empty solid"
+    return None
+
+
+def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
+    """Build the model's Booleans in order; bad geometry is a reason, not an exception.
+
+    Nothing is caught: a validated model keeps every coordinate in the unit square and
+    [-1, 1]^3, where Clipper2 and manifold3d do not raise. (Clipper2's error for in-memory
+    input, a RuntimeError "Values exceed permitted range", needs coordinates beyond 4.6e10;
+    manifold3d reports through `status()`; OpenCV's contour calls only see uint8 images.)"""
+    return combine((extrusion_prism(ext, source) for ext in model.extrusions), [ext.box.op for ext in model.extrusions])
+
+
+def combine(prisms: Iterable[Manifold], ops: Sequence[Op]) -> Solid:
+    """The extrusions' prisms (`extrusion_prism`, taken one at a time) combined by their ops in
+    order, as `build_solid` does; for callers that rebuild a model with one extrusion changed."""
+    result: Manifold | None = None
+    for i, (prism, op) in enumerate(zip(prisms, ops)):
+        if prism.is_empty():
+            return Solid(None, "empty sketch", f"extrusion {i}")
+        if op is Op.UNION:
+            result = prism if result is None else result + prism
+        else:
+            result = result - prism
+        reason = _problem(result)
+        if reason:
+            return Solid(None, reason, f"after extrusion {i} ({op.value})")
+    return Solid(result)

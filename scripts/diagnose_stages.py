@@ -48,7 +48,7 @@ def pieces_cause(model: CADModel) -> str | None:
 
 def pieces(pipeline: RecadPipeline, count: int, seed: int) -> None:
     causes, multi = Counter(), 0
-    for generated in pipeline.generate(count, seed=seed, sampling=Sampling()):
+    for generated in pipeline.generate(count=count, seed=seed, sampling=Sampling()):
         if generated.model is None or len(generated.model.extrusions) < 2:
             continue
         multi += 1
@@ -65,7 +65,7 @@ def real_boxes(pipeline: RecadPipeline, train: Path, out: Path, count: int, seed
     made = 0
     for i, model in enumerate(resample_baseline(models, count, seed)):
         boxes = tuple(e.box for e in model.extrusions)
-        generated = pipeline.generate(1, seed=seed, start=i, conditioning=Conditioning(boxes=boxes))[0]
+        generated = pipeline.generate(count=1, seed=seed, start=i, conditioning=Conditioning(boxes=boxes))[0]
         if generated.model is not None:
             recad_json.save(generated.model, out / f"{i:06d}.recad.json")
             made += 1

@@ -17,7 +17,6 @@ from recad_core.part.dedup import model_key
 from recad_core.evaluation.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
                                  pair_bounds, pair_estimates, random_boxes_baseline, resample_baseline,
                                  sample_clouds)
-from recad_core.evaluation.metrics import chamfer_matrix
 from recad_core.part.recad_json import save
 from recad_core.data.synth.generate import synth_model
 
@@ -39,7 +38,14 @@ def clouds(parts) -> tuple[np.ndarray, np.ndarray]:
 
 
 def brute_force(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return chamfer_matrix(torch.as_tensor(a), torch.as_tensor(b)).numpy().astype(np.float64)
+    """Every Chamfer pair (M, K) by the definition: the sum of the two mean squared nearest
+    distances, in float64."""
+    out = np.empty((len(a), len(b)))
+    for i, x in enumerate(a.astype(np.float64)):
+        for j, y in enumerate(b.astype(np.float64)):
+            d = ((x[:, None, :] - y[None, :, :]) ** 2).sum(-1)
+            out[i, j] = d.min(axis=1).mean() + d.min(axis=0).mean()
+    return out
 
 
 def test_exact_search_finds_the_brute_force_minima_both_ways(clouds, one_torch_thread):
@@ -143,6 +149,20 @@ def test_a_generate_folder_counts_valid_against_its_summary(tmp_path, parts):
     (tmp_path / "summary.json").write_text(json.dumps({"total": 5, "valid": 4}))
     s = load_set(tmp_path, "gen")
     assert (s.valid, s.total, len(s.models)) == (4, 5, 4)
+    assert s.valid_share == pytest.approx(4 / 5)
+
+
+def test_valid_is_the_share_of_every_drawn_candidate_that_was_a_valid_part(tmp_path, parts):
+    # recad generate drew 10 candidates for 4 parts: 3 were not valid parts, 3 more were in pieces
+    for i, m in enumerate(parts[:4]):
+        save(m, tmp_path / f"{i}.recad.json")
+    candidates = {"drawn": 10, "invalid": 3, "dropped": {"pieces": 3, "non-manifold edges": 2, "empty sketch": 1}}
+    (tmp_path / "summary.json").write_text(json.dumps({"total": 4, "valid": 4, "candidates": candidates}))
+    s = load_set(tmp_path, "gen", brep=True)
+    assert (s.valid, s.total, s.raw) == (4, 4, (7, 10))
+    assert s.valid_share == pytest.approx(0.7)
+    if s.brep_valid is not None:  # the B-rep pass rate of the kept parts, times the valid share
+        assert s.valid_brep == pytest.approx(100 * s.brep_valid / 4 * 0.7)
 
 
 def test_a_mesh_folder_keeps_the_closed_meshes(tmp_path):
@@ -238,7 +258,8 @@ def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, on
     assert row["method"] == f"RECAD {defaults.MODEL} (retrieval, 1 steps)" and row["models"] == 4
     # the B-rep check looked at the first two models only (when OCP is there to look)
     assert row["Valid_brep_checked"] == (None if ocp_problem() else 2)
-    assert row["Valid"] == pytest.approx(100 * summary["valid"] / 4)
+    c = summary["candidates"]
+    assert row["Valid"] == pytest.approx(100 * (c["drawn"] - c["invalid"]) / c["drawn"])
 
 
 def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, capsys, one_torch_thread):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -26,7 +25,7 @@ from recad_core.part.recad_json import dumps, load, save
 from recad_core.generation.retrieval import SketchRetrieval
 from recad_core.options import Conditioning, Sampling
 from recad_core.geometry.pieces import fills_face, one_piece
-from recad_core.geometry.pieces import Verdict
+from recad_core.generation.judge import Verdict
 from recad_core.data.synth.generate import synth_model
 from recad_core.geometry.validity import check_part, read_back
 
@@ -96,9 +95,10 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
     out.mkdir()
     for i in range(12):  # stale files from an earlier run must not stand for invalid models
         (out / f"{i}.recad.json").write_text("stale")
-    summary = generate(capsys, weights, out)
+    summary = generate(capsys, weights, out, "--max-candidates", "1")  # one candidate: some models get no part
     assert summary["total"] == 12
     assert summary["valid"] + sum(summary["invalid"].values()) == summary["total"]
+    assert summary["draw_limit_reached"] == sum(summary["invalid"].values())
     assert set(summary["seconds"]) == {"boxes", "sketches", "decode", "geometry"}
     assert all(s >= 0 for s in summary["seconds"].values()) and summary["seconds"]["sketches"] > 0
     assert summary["options"]["steps"] == 2 and summary["options"]["format"] == "stl"
@@ -112,11 +112,29 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
         assert read_back((out / f"{i}.stl").read_bytes(), "stl")[1] is None
     # a model kept at its first candidate is the one RecadPipeline.generate makes for the whole count
     pipeline = RecadPipeline.from_pretrained(weights)
-    direct = pipeline.generate(12, seed=1, sampling=Sampling(steps=2, batch_size=4))
+    direct = pipeline.generate(count=12, seed=1, sampling=Sampling(steps=2, batch_size=4))
     first = [i for i in valid if load(out / f"{i}.recad.json").provenance["candidate"] == 0]
     assert first
     for i in first:
-        assert (out / f"{i}.recad.json").read_text() == dumps(replace(direct[i].model, id=str(i)))
+        assert (out / f"{i}.recad.json").read_text() == dumps(direct[i].model)
+
+
+def test_a_rejected_candidate_of_any_reason_is_drawn_again_so_count_parts_are_made(capsys, weights: Path,
+                                                                                    tmp_path: Path) -> None:
+    once = generate(capsys, weights, tmp_path / "once", "--max-candidates", "1")
+    unmade = {f["index"] for f in once["failures"]}
+    assert unmade and set(once["invalid"]) - {"pieces"}  # random weights: some first candidates are not valid parts
+    summary = generate(capsys, weights, tmp_path / "again")
+    assert summary["valid"] == summary["total"] == 12 and summary["draw_limit_reached"] == 0
+    c = summary["candidates"]
+    assert c["drawn"] == 12 + sum(c["dropped"].values())
+    assert c["invalid"] == sum(n for reason, n in c["dropped"].items() if reason != "pieces") > 0
+    for i in range(12):
+        model = load(tmp_path / "again" / f"{i}.recad.json")
+        assert (model.provenance["candidate"] > 0) == (i in unmade)
+        if i not in unmade:  # a model whose first candidate was kept is that candidate in both runs
+            assert (tmp_path / "again" / f"{i}.recad.json").read_bytes() == (
+                tmp_path / "once" / f"{i}.recad.json").read_bytes()
 
 
 def test_format_json_writes_models_only(capsys, weights: Path, tmp_path: Path) -> None:
@@ -399,8 +417,11 @@ def test_the_rule_keeps_one_piece_parts_drawn_again_from_each_models_own_stream(
     assert c["dropped"].get("pieces", 0) == sum(v["dropped"].get("pieces", 0) for v in candidates.values())
     assert c["per_kept_model"] == pytest.approx(c["drawn"] / ruled["valid"])
     assert sum(c["kept_at"].values()) == ruled["valid"]
-    # pieces allowed, every model is its first candidate; the rule keeps the same one when it is one piece
-    assert allowed["candidates"]["drawn"] == 16 and allowed["candidates"]["dropped"] == {}
+    # pieces allowed, no candidate is turned away for pieces (only ones that are not valid parts);
+    # the rule keeps the same one when it is one piece
+    dropped = allowed["candidates"]["dropped"]
+    assert "pieces" not in dropped and allowed["candidates"]["drawn"] == 16 + sum(dropped.values())
+    assert allowed["candidates"]["invalid"] == sum(dropped.values())
     for i in valid_indices(allowed):
         text = (tmp_path / "allow" / f"{i}.recad.json").read_text()
         if one_piece(load(tmp_path / "allow" / f"{i}.recad.json")) and i in valid_indices(ruled):
@@ -414,11 +435,12 @@ def test_the_rule_keeps_one_piece_parts_drawn_again_from_each_models_own_stream(
 
 
 def test_one_candidate_per_model_when_the_bound_is_one(capsys, weights: Path, tmp_path: Path) -> None:
-    summary = generate(capsys, weights, tmp_path / "out", "--max-candidates", 1, count=8)
-    assert summary["candidates"]["drawn"] == 8 and set(summary["candidates"]["kept_at"]) <= {"1"}
+    summary = generate(capsys, weights, tmp_path / "out", "--max-candidates", 1, count=12)
+    assert summary["candidates"]["drawn"] == 12 and set(summary["candidates"]["kept_at"]) <= {"1"}
     assert summary["options"]["max_candidates"] == 1 and summary["options"]["allow_pieces"] is False
-    assert set(summary["invalid"]) <= {"pieces", "empty sketch", "no union box", "non-manifold edges", "empty solid",
-                                       "inconsistent winding"} | set(summary["invalid"])
+    # each model drew one candidate: a model with no part is its one rejected candidate, by the same reason
+    assert summary["invalid"] and summary["invalid"] == summary["candidates"]["dropped"]
+    assert summary["valid"] == 12 - sum(summary["invalid"].values()) == summary["candidates"]["kept_at"]["1"]
 
 
 def test_resume_with_the_rule_is_byte_identical_and_compares_allow_pieces(capsys, weights: Path,
@@ -486,24 +508,22 @@ def test_a_layout_of_separate_groups_may_give_pieces_and_says_why(capsys, weight
         assert one_piece(model) is False and all(fills_face(e.sketch) for e in model.extrusions)
 
 
-def test_draw_gives_each_candidate_its_own_noise_and_the_same_outcome_again(weights: Path) -> None:
+def test_generate_gives_each_candidate_its_own_noise_and_the_same_outcome_again(weights: Path) -> None:
     pipeline = RecadPipeline.from_pretrained(weights)
     sampling = Sampling(steps=2, batch_size=4, max_candidates=3)
-    seen: dict[tuple[int, int], str] = {}
+    seen: list[str] = []
 
-    def judge(i, generated):  # every candidate is sent back, so every round is the whole batch
-        k = sum(1 for key in seen if key[0] == i)
-        seen[i, k] = dumps(generated.model) if generated.model else generated.reason
-        return Verdict(reason="pieces", redraw=True)
+    def judge(generated):  # every candidate is turned away, so every round is the whole batch, in order
+        seen.append(dumps(generated.model) if generated.model else generated.reason)
+        return Verdict(reason="pieces")
 
-    drawn = pipeline.draw([0, 1, 2, 3], seed=1, sampling=sampling, conditioning=Conditioning(), judge=judge)
+    drawn = pipeline.generate(count=4, seed=1, sampling=sampling, judge=judge)
     assert [(d.index, d.candidates, d.dropped["pieces"]) for d in drawn] == [(i, 3, 3) for i in range(4)]
-    assert all(d.verdict.reason == "pieces" and d.verdict.kept is None for d in drawn)
-    first = dict(seen)
-    assert len(set(first.values())) > 4  # candidates differ from each other
-    direct = pipeline.generate(4, seed=1, sampling=sampling)
-    for i in range(4):
-        assert first[i, 0] == (dumps(direct[i].model) if direct[i].model else direct[i].reason)
+    assert all(d.verdict.reason == "pieces" and d.model is None for d in drawn)
+    first = list(seen)
+    assert len(first) == 12 and len(set(first)) > 4  # candidates differ from each other
+    direct = pipeline.generate(count=4, seed=1, sampling=sampling)
+    assert first[:4] == [dumps(d.model) if d.model else d.candidate.reason for d in direct]
     seen.clear()
-    pipeline.draw([0, 1, 2, 3], seed=1, sampling=sampling, conditioning=Conditioning(), judge=judge)
+    pipeline.generate(count=4, seed=1, sampling=sampling, judge=judge)
     assert seen == first

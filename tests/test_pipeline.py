@@ -21,7 +21,8 @@ from recad_core.generation.networks.sketch_vae import build_sketch_vae, decode_r
 from recad_core.part.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
 from recad_core.geometry.pieces import piece_count
-from recad_core.generation.pipeline import INDEX_FILE, RecadPipeline, take_slots
+from recad_core.generation.assembly import take_slots
+from recad_core.generation.pipeline import INDEX_FILE, RecadPipeline
 from recad_core.part.recad_json import dumps
 from recad_core.generation.retrieval import SketchRetrieval
 from recad_core.part.sketch import Sketch
@@ -86,6 +87,11 @@ def test_networks_are_deterministic_for_a_seed():
             assert torch.equal(p, q), name
 
 
+def outcome(drawn) -> str:
+    """A generated model as text, or the reason there is none."""
+    return dumps(drawn.model) if drawn.model else drawn.candidate.reason
+
+
 def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
     pipeline.save_pretrained(tmp_path / "p")
     again = RecadPipeline.from_pretrained(tmp_path / "p")
@@ -95,8 +101,9 @@ def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
             assert torch.equal(p, q), name
     assert torch.equal(pipeline.retrieval.latents, again.retrieval.latents)
     fast = Sampling(steps=2)
-    first = [dumps(g.model) for g in pipeline.generate(3, seed=2, sampling=fast) if g.model]
-    assert first == [dumps(g.model) for g in again.generate(3, seed=2, sampling=fast) if g.model]
+    first = [outcome(d) for d in pipeline.generate(count=3, seed=2, sampling=fast)]
+    assert any(d.model for d in pipeline.generate(count=3, seed=2, sampling=fast))
+    assert first == [outcome(d) for d in again.generate(count=3, seed=2, sampling=fast)]
     assert torch.equal(again.schedule.alphas_cumprod, pipeline.schedule.alphas_cumprod)
 
 
@@ -116,13 +123,18 @@ def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path
 
 
 def test_a_model_does_not_depend_on_the_batch_it_shares(pipeline):
-    together = pipeline.generate(4, seed=5, sampling=Sampling(steps=2, batch_size=4))
-    alone = pipeline.generate(1, seed=5, sampling=Sampling(steps=2), start=2)
-    a, b = together[2], alone[0]
-    assert a.reason == b.reason
-    if a.model is not None:  # same model up to float rounding of a batched forward pass
-        for x, y in zip(a.model.extrusions, b.model.extrusions):
-            np.testing.assert_allclose(x.box.min, y.box.min, atol=1e-5)
+    together = pipeline.generate(count=4, seed=5, sampling=Sampling(steps=2, batch_size=4))
+    for i, a in enumerate(together):
+        b = pipeline.generate(count=1, seed=5, sampling=Sampling(steps=2), start=i)[0]
+        assert a.candidate.reason == b.candidate.reason
+        assert (a.model is None) == (b.model is None)
+        if a.model is not None:  # same model up to float rounding of a batched forward pass
+            assert len(a.model.extrusions) == len(b.model.extrusions)
+            for x, y in zip(a.model.extrusions, b.model.extrusions):
+                np.testing.assert_allclose(x.box.min, y.box.min, atol=1e-5)
+                np.testing.assert_allclose(x.box.max, y.box.max, atol=1e-5)
+                assert np.array_equal(x.sketch.raster, y.sketch.raster)
+    assert any(d.model for d in together)  # the comparison above compared models, not only reasons
 
 
 def test_sampling_with_everything_known_returns_the_known_values():
@@ -161,18 +173,18 @@ def test_guidance_text_parses_and_rejects_garbage():
 
 def test_asking_for_more_extrusions_than_the_model_holds_is_refused(pipeline):
     with pytest.raises(ValidationError, match="at most 4"):
-        pipeline.generate(1, sampling=Sampling(guidance=parse_guidance(",".join(["z:union"] * 5))))
+        pipeline.generate(count=1, sampling=Sampling(guidance=parse_guidance(",".join(["z:union"] * 5))))
 
 
 def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pipeline):
     drawn = [pipeline._guidance_set(np.random.default_rng(i), exactly=2) for i in range(20)]
     assert {tuple(d) for d in drawn} == {((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)),
                                          ((Direction.Y, Op.UNION), (Direction.Y, Op.UNION))}
-    assert len(pipeline.generate(3, seed=2, sampling=Sampling(steps=2), conditioning=Conditioning(extrusions=2))) == 3
+    assert len(pipeline.generate(count=3, seed=2, sampling=Sampling(steps=2), conditioning=Conditioning(extrusions=2))) == 3
     with pytest.raises(ValidationError, match="exactly 3"):
-        pipeline.generate(1, conditioning=Conditioning(extrusions=3))
+        pipeline.generate(count=1, conditioning=Conditioning(extrusions=3))
     with pytest.raises(ValidationError, match="1 to 4"):
-        pipeline.generate(1, conditioning=Conditioning(extrusions=5))
+        pipeline.generate(count=1, conditioning=Conditioning(extrusions=5))
 
 
 # --- options as values -------------------------------------------------------------------
@@ -211,10 +223,10 @@ def test_conditioning_round_trips_and_takes_one_condition():
 
 def test_the_pipeline_refuses_options_it_cannot_sample(pipeline):
     with pytest.raises(ValidationError, match="guidance fixes the extrusions"):
-        pipeline.generate(1, sampling=Sampling(guidance=parse_guidance("z:union")),
+        pipeline.generate(count=1, sampling=Sampling(guidance=parse_guidance("z:union")),
                           conditioning=Conditioning(extrusions=1))
     with pytest.raises(ValidationError, match="device cuda"):
-        pipeline.generate(1, sampling=Sampling(device="cuda"))
+        pipeline.generate(count=1, sampling=Sampling(device="cuda"))
 
 
 # --- a saved pipeline describes itself -----------------------------------------------------
@@ -233,8 +245,8 @@ def test_a_saved_pipeline_has_an_index_and_its_noise_schedule(pipeline, tmp_path
     other = RecadPipeline.from_pretrained(tmp_path / "p")
     assert other.schedule.config.beta_schedule == "linear"
     fast = Sampling(steps=2, mode="contour")
-    assert ([dumps(g.model) for g in other.generate(4, seed=1, sampling=fast) if g.model]
-            != [dumps(g.model) for g in pipeline.generate(4, seed=1, sampling=fast) if g.model])
+    assert ([outcome(d) for d in other.generate(count=4, seed=1, sampling=fast)]
+            != [outcome(d) for d in pipeline.generate(count=4, seed=1, sampling=fast)])
 
 
 @pytest.mark.parametrize("case", ["no index", "foreign folder", "old version", "component gone", "n_max differs",
@@ -357,7 +369,7 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
                              pipeline.schedule)
     guidance = parse_guidance("z:union")
     for connect, pieces, near in ((0.0, 2, None), (1.0, 1, [0])):
-        made = [g.model for g in database.generate(6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
+        made = [g.model for g in database.generate(count=6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
                 if g.model is not None]
         assert made and {piece_count(build_solid(m).manifold) for m in made} == {pieces}
         assert {str(m.provenance.get("near_sketches")) for m in made} == {str(near)}  # which sketch was swapped

@@ -125,9 +125,9 @@ def texts(generated) -> list[str]:
 @pytest.mark.parametrize("kind", EVERY)
 def test_the_bundled_model_gives_the_same_valid_parts_for_a_seed_with_every_sampler(bundled, kind: Sampler):
     sampling = Sampling(steps=STEPS, sampler=kind, batch_size=8)
-    first = bundled.generate(8, seed=3, sampling=sampling)
-    assert texts(first) == texts(bundled.generate(8, seed=3, sampling=sampling))
-    assert texts(first) != texts(bundled.generate(8, seed=4, sampling=sampling))
+    first = bundled.generate(count=8, seed=3, sampling=sampling)
+    assert texts(first) == texts(bundled.generate(count=8, seed=3, sampling=sampling))
+    assert texts(first) != texts(bundled.generate(count=8, seed=4, sampling=sampling))
     valid = sum(g.model is not None and check_part(g.model).valid for g in first)
     assert valid >= 6, [g.reason for g in first]
 
@@ -137,7 +137,7 @@ def test_every_sampler_completes_a_part_keeping_its_extrusions(bundled, kind: Sa
     whole = next(m for m in (synth_model(0, i) for i in range(50)) if len(m) >= 3)
     partial = type(whole)(whole.extrusions[:2], whole.normalization)
     sampling = Sampling(steps=STEPS, sampler=kind, batch_size=4)
-    made = [g.model for g in bundled.generate(4, seed=1, sampling=sampling,
+    made = [g.model for g in bundled.generate(count=4, seed=1, sampling=sampling,
                                               conditioning=Conditioning(complete=partial))]
     assert any(m is not None for m in made)
     for model in filter(None, made):

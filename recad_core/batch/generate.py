@@ -1,32 +1,30 @@
 """Batch generation behind `recad generate`: files, resume and summary.
 
-`run_generate` writes, for each model index n in 0..count-1 that comes out valid,
-`OUT/<n>.recad.json` (the normalized model, id "<n>") and `OUT/<n>.<format>` (none for
-format "json"). Valid means `validity.check_part` accepts it (formats "json" and "step" are
-checked through their STL bytes; a "step" model must also pass `step.step_of_checked`, or
-it is invalid with that reason). Meshes are in the model's source units when the conditioning has a
-normalization (box-conditional: the user's units; completion: the partial model's), else
-normalized. An invalid model is counted in the summary by reason, never aborts the run, and
-leaves no file (a stale one from an earlier run is removed).
+`run_generate` writes, for each model index n in 0..count-1, `OUT/<n>.recad.json` (the
+normalized model, id "<n>") and `OUT/<n>.<format>` (none for format "json"). Its candidates
+are judged by one `judge.Judge`: a valid part (`validity.check_part`; formats "json" and
+"step" are checked through their STL bytes, and a "step" part's B-rep file must pass
+`step.step_of_checked` too) that passes the one-piece rule (`pieces.PieceRule`: one piece
+unless the options allow pieces or a layout's union boxes form separate groups; a layout's
+sketches reach all four sides of their boxes). Every rejected candidate is drawn again, so
+`--count N` gives N parts unless a model's `max_candidates` are all rejected: then it is
+counted in the summary by its last reason, never aborts the run, and leaves no file (a stale
+one from an earlier run is removed). Meshes are in the model's source units when the
+conditioning has a normalization (box-conditional: the user's units; completion: the
+partial model's), else normalized.
 
-One piece (`pieces.PieceRule`): unless the options allow pieces, a candidate whose solid
-falls into several pieces is dropped and the model's next candidate is drawn; from noise and
-for completion always, for a box layout when its union boxes form one connected group (the
-summary says why pieces were allowed otherwise). A layout's sketches must reach all four
-sides of their boxes (`does not fill its box`), pieces allowed or not. A model whose
-`max_candidates` are all dropped is invalid with its last reason; a candidate that is not a
-valid part ends its model as invalid (so Valid stays the share of models that build). The
-summary counts the dropped candidates by reason and the candidates drawn per kept model.
+The summary counts the candidates drawn, the rejected ones by reason, and how many of them
+were not valid parts (`candidates.invalid`), so Valid stays the share of raw model outputs
+that are valid parts (`recad evaluate` reads it from there).
 
 Candidate k of model n draws its noise from (seed, n, k) alone. Batches are aligned: batch
 j covers indices [j * batch_size, min((j + 1) * batch_size, count)) and draws its rounds of
-candidates whole (`RecadPipeline.draw`), so a resumed run repeats the same batched forward
-passes and every model is byte-identical to the one an uninterrupted run makes (with pieces
-allowed, the one `RecadPipeline.generate(count, ...)` makes). `resume=True` skips the
-indices whose files exist (or that `OUT/.progress.json` records as invalid with the same
-options) and does not sample a batch at all when every index in it is done; a batch with
-some indices left is sampled whole and only the missing indices are written. Every write is
-atomic.
+candidates whole (`RecadPipeline.generate`), so a resumed run repeats the same batched
+forward passes and every model is byte-identical to the one an uninterrupted run makes.
+`resume=True` skips the indices whose files exist (or that `OUT/.progress.json` records as
+invalid with the same options) and does not sample a batch at all when every index in it is
+done; a batch with some indices left is sampled whole and only the missing indices are
+written. Every write is atomic.
 """
 
 from __future__ import annotations
@@ -35,7 +33,6 @@ import json
 import sys
 import time
 from collections import Counter
-from dataclasses import replace
 from pathlib import Path
 
 from tqdm import tqdm
@@ -43,19 +40,15 @@ from tqdm import tqdm
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
-from ..generation.pipeline import STAGES, Generated, RecadPipeline
-from ..geometry.mesh_export import EXPORT_FORMATS, STEP_FORMAT
-from ..geometry.pieces import PieceRule, Verdict
-from ..geometry.step import require_ocp, step_of_checked
-from ..geometry.validity import CHECK_FORMAT
+from ..generation.judge import Judge, invalid_candidates
+from ..generation.pipeline import STAGES, RecadPipeline
+from ..geometry.mesh_export import EXPORT_FORMATS
 from ..options import Conditioning, Sampling
 from ..part.recad_json import SUFFIX, read_json, save
 
 #: `recad generate --format`: a mesh format, or "json" for the *.recad.json files alone.
 JSON_ONLY = "json"
 OUTPUT_FORMATS = (*EXPORT_FORMATS, JSON_ONLY)
-#: Stages timed in the summary: the pipeline's, then build + export + read-back.
-SUMMARY_STAGES = (*STAGES, "geometry")
 PROGRESS_FILE, SUMMARY_FILE = ".progress.json", "summary.json"
 #: Recorded with the options but free to differ on resume (float rounding aside, the same
 #: options make the same models on any device).
@@ -144,12 +137,10 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     if count < 1:
         raise ValidationError("count must be at least 1")
     pipeline.check_options(sampling, conditioning)  # bad options fail here, before anything is written
-    if fmt == STEP_FORMAT:
-        require_ocp()
+    judge = Judge.of(sampling, conditioning, fmt=None if fmt == JSON_ONLY else fmt)
     out = Path(out)
     options = run_options(count=count, seed=seed, fmt=fmt, sampling=sampling, conditioning=conditioning)
     progress_path = out / PROGRESS_FILE
-    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=sampling.allow_pieces)
 
     failed: dict[int, tuple[str, str]] = {}
     drawn: dict[int, tuple[int, Counter]] = {}  # index -> (candidates, dropped reasons)
@@ -181,30 +172,8 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
                            for i, (k, c) in sorted(drawn.items())}}) + "\n")
 
     timings_before = Counter(pipeline.timings)
-    geometry = 0.0
     batches = 0
     clock = time.perf_counter()
-    check_fmt = CHECK_FORMAT if fmt in (JSON_ONLY, STEP_FORMAT) else fmt
-
-    def judge(i: int, generated: Generated) -> Verdict:
-        nonlocal geometry
-        model = None if generated.model is None else replace(generated.model, id=str(i))
-        t0 = time.perf_counter()
-        verdict = rule.judge(model, reason=generated.reason, fmt=check_fmt, denormalize=conditioning.denormalize,
-                             solid=generated.solid)
-        geometry += time.perf_counter() - t0
-        return verdict
-
-    def file_of(model, checked) -> tuple[bytes | None, tuple[str, str] | None]:
-        """(the bytes of OUT/<n>.<format>, None), or (None, (reason, detail)) when the
-        kept candidate's STEP file fails its check."""
-        nonlocal geometry
-        if fmt != STEP_FORMAT:
-            return checked.data, None
-        t0 = time.perf_counter()
-        stepped = step_of_checked(model, checked, denormalize=conditioning.denormalize)
-        geometry += time.perf_counter() - t0
-        return stepped.data, (None if stepped.valid else (stepped.reason, stepped.detail))
 
     bar = tqdm(total=count, initial=skipped, unit="model", desc="generate", file=sys.stderr, disable=not progress)
     try:
@@ -212,8 +181,8 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
             n = min(sampling.batch_size, count - start)
             if all(i in done for i in range(start, start + n)):
                 continue
-            results = pipeline.draw(list(range(start, start + n)), seed=seed, sampling=sampling,
-                                    conditioning=conditioning, judge=judge)
+            results = pipeline.generate(count=n, start=start, seed=seed, sampling=sampling,
+                                        conditioning=conditioning, judge=judge)
             batches += 1
             for outcome in results:
                 i = outcome.index
@@ -222,16 +191,15 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
                     continue
                 paths = output_paths(out, i, fmt)
                 verdict = outcome.verdict
-                data, problem = file_of(*verdict.kept) if verdict.kept is not None else (None, None)
-                if verdict.kept is not None and problem is None:
+                if verdict.accepted:
                     if fmt != JSON_ONLY:
-                        write_atomic(paths[1], data)
-                    save(verdict.kept[0], paths[0])
+                        write_atomic(paths[1], verdict.data)
+                    save(verdict.model, paths[0])
                     failed.pop(i, None)
                 else:
-                    for p in paths:  # no stale file from an earlier run may stand for an invalid model
+                    for p in paths:  # no stale file from an earlier run may stand for a model with no part
                         p.unlink(missing_ok=True)
-                    failed[i] = problem or (verdict.reason, verdict.detail)
+                    failed[i] = (verdict.reason, verdict.detail)
                 done.add(i)
                 bar.update()
             save_progress()
@@ -242,11 +210,10 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     wall = time.perf_counter() - clock
 
     seconds = {stage: pipeline.timings[stage] - timings_before[stage] for stage in STAGES}
-    seconds["geometry"] = geometry
-    invalid = Counter(reason for reason, _ in failed.values())
-    summary = {"out": str(out), "total": count, "valid": count - len(failed),
-               "invalid": dict(sorted(invalid.items())), "skipped": skipped, "generated": count - skipped,
-               "batches_sampled": batches, "one_piece_rule": rule.describe(),
+    invalid = Counter(reason for reason, _ in failed.values())  # every model here ran out of candidates
+    summary = {"out": str(out), "total": count, "valid": count - len(failed), "invalid": dict(sorted(invalid.items())),
+               "draw_limit_reached": len(failed), "skipped": skipped, "generated": count - skipped,
+               "batches_sampled": batches, "one_piece_rule": judge.rule.describe(),
                "candidates": candidate_summary(drawn, failed, count), "seconds": seconds, "wall_seconds": wall,
                "options": {**options, **(info or {})},
                "failures": [{"index": i, "reason": r, "detail": d} for i, (r, d) in sorted(failed.items())]}
@@ -255,33 +222,36 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
 
 
 def candidate_summary(drawn: dict[int, tuple[int, Counter]], failed: dict, count: int) -> dict:
-    """Candidates drawn and dropped over the models with a record (a run resumed from its
-    files alone has none for the models done before)."""
+    """Candidates drawn and rejected over the models with a record (a run resumed from its
+    files alone has none for the models done before): `invalid` of them were not valid parts."""
     kept = [k for i, (k, _) in drawn.items() if i not in failed]
     total = sum(k for k, _ in drawn.values())
     dropped = sum((c for _, c in drawn.values()), Counter())
     return {"drawn": total, "models": len(drawn), "unrecorded": count - len(drawn),
-            "dropped": dict(sorted(dropped.items())),
+            "dropped": dict(sorted(dropped.items())), "invalid": invalid_candidates(dropped),
             "per_kept_model": total / len(kept) if kept else None,
             "kept_at": {str(k): n for k, n in sorted(Counter(kept).items())}}
 
 
 def format_summary(summary: dict) -> str:
     fmt = summary["options"]["format"]
-    lines = [f"generated {summary['valid']} valid of {summary['total']} models into {summary['out']} ({fmt})"]
+    lines = [f"generated {summary['valid']} of {summary['total']} models into {summary['out']} ({fmt})"]
     if summary["skipped"]:
         lines.append(f"  resumed: {summary['skipped']} done earlier, {summary['generated']} now")
+    if summary["draw_limit_reached"]:
+        lines.append(f"  {summary['draw_limit_reached']} models ran out of candidates "
+                     f"(max candidates {summary['options']['max_candidates']}); their last reasons:")
     for reason, n in sorted(summary["invalid"].items(), key=lambda kv: (-kv[1], kv[0])):
-        lines.append(f"  invalid {n:>6}  {reason}")
+        lines.append(f"  no part {n:>6}  {reason}")
     c, rule = summary["candidates"], summary["one_piece_rule"]
     dropped = ", ".join(f"{n} {reason}" for reason, n in sorted(c["dropped"].items(), key=lambda kv: (-kv[1], kv[0])))
     per_kept = f"{c['per_kept_model']:.3f}" if c["per_kept_model"] is not None else "-"
-    lines.append(f"  candidates: {c['drawn']} drawn, {per_kept} per kept model"
-                 + (f"; dropped {dropped}" if dropped else ""))
+    lines.append(f"  candidates: {c['drawn']} drawn, {c['drawn'] - c['invalid']} valid parts, {per_kept} per kept "
+                 f"model" + (f"; rejected {dropped}" if dropped else ""))
     if not rule["one_piece"]:
         lines.append(f"  pieces allowed: {rule['pieces_allowed_because']}")
     s = summary["seconds"]
-    lines.append("  seconds: " + ", ".join(f"{k} {s[k]:.2f}" for k in SUMMARY_STAGES)
+    lines.append("  seconds: " + ", ".join(f"{k} {s[k]:.2f}" for k in STAGES)
                  + f" (wall {summary['wall_seconds']:.2f})")
     lines.append(f"summary: {Path(summary['out']) / SUMMARY_FILE}")
     return "\n".join(lines) + "\n"

@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import defaults
 from ..errors import ValidationError
-from ..geometry.pieces import PieceRule, piece_count
+from ..geometry.pieces import piece_count
 from ..geometry.solid import LoopSource, build_solid
 from ..geometry.validity import check_part
 from ..hardware import describe, hardware, torch_hardware
@@ -106,38 +106,29 @@ _STAGE_NAMES = {"boxes": "box sampling", "sketches": "sketch sampling", "decode"
 
 
 def _timed_draw(pipeline, count: int, seed: int, sampling: Sampling) -> tuple[dict, list]:
-    """One `recad generate` run in memory: candidates drawn and judged by the one-piece rule
-    (so redraws are part of the cost), valid parts counted; the figures and the kept
-    (model, checked part) pairs."""
+    """One `recad generate` run in memory: candidates drawn and judged as `recad generate
+    --format json` judges them (so redraws are part of the cost), valid parts counted; the
+    figures and the accepted verdicts."""
+    from ..generation.judge import Judge, invalid_candidates
     from ..generation.pipeline import STAGES
-
-    rule = PieceRule.of(boxes=None, allow_pieces=sampling.allow_pieces)
-    geometry = 0.0
-
-    def judge(_: int, generated):
-        nonlocal geometry
-        t0 = time.perf_counter()
-        verdict = rule.judge(generated.model, reason=generated.reason, solid=generated.solid)
-        geometry += time.perf_counter() - t0
-        return verdict
 
     before = Counter(pipeline.timings)
     clock, cpu = time.perf_counter(), time.process_time()
-    drawn = pipeline.draw(list(range(count)), seed=seed, sampling=sampling, conditioning=Conditioning(), judge=judge)
+    drawn = pipeline.generate(count=count, seed=seed, sampling=sampling, judge=Judge.of(sampling, Conditioning()))
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
-    valid = sum(d.verdict.kept is not None for d in drawn)
+    candidates = sum(d.candidates for d in drawn)
+    valid = candidates - invalid_candidates(sum((d.dropped for d in drawn), Counter()))
     seconds = {stage: pipeline.timings[stage] - before[stage] for stage in STAGES}
-    seconds["geometry"] = geometry
 
     def rate(s: float) -> float | None:
         return count / s if s > 0 else None
 
-    row = {"steps": sampling.steps, "count": count, "valid": valid, "valid_share": valid / count,
-           "candidates_per_model": sum(d.candidates for d in drawn) / count,
+    row = {"steps": sampling.steps, "count": count, "made": sum(d.verdict.accepted for d in drawn),
+           "raw": (valid, candidates), "valid_share": valid / candidates, "candidates_per_model": candidates / count,
            "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
            "cpu_seconds": cpu, "models_per_cpu_s": rate(cpu),  # what a busy machine's wall clock hides
            "stage_models_per_s": {k: rate(v) for k, v in seconds.items()}}
-    return row, [d.verdict.kept for d in drawn if d.verdict.kept is not None]
+    return row, [d.verdict for d in drawn if d.verdict.accepted]
 
 
 def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed: int = defaults.SEED,
@@ -164,10 +155,10 @@ def format_bench_generate(result: dict) -> str:
         lines.append(f"{name:<20}{d['seconds'][stage]:>9.2f}{_rate(d['stage_models_per_s'][stage]):>11}")
     lines.append(f"{'end to end':<20}{d['wall_seconds']:>9.2f}{_rate(d['models_per_s']):>11}")
     lines.append("")
-    lines.append(f"{result['sampler'].upper() + ' steps':<12}{'models/s':>10}{'valid':>9}{'of':>7}{'share':>8}"
+    lines.append(f"{result['sampler'].upper() + ' steps':<12}{'models/s':>10}{'made':>9}{'of':>7}{'valid':>8}"
                  f"{'candidates/model':>18}")
     for row in result["table"]:
-        lines.append(f"{row['steps']:<12}{_rate(row['models_per_s']):>10}{row['valid']:>9}{row['count']:>7}"
+        lines.append(f"{row['steps']:<12}{_rate(row['models_per_s']):>10}{row['made']:>9}{row['count']:>7}"
                      f"{100 * row['valid_share']:>7.1f}%{row['candidates_per_model']:>18.3f}")
     lines.append(describe(result["hardware"]))
     return "\n".join(lines) + "\n"
@@ -225,11 +216,11 @@ def bench_samplers(pipeline, reference, protocol, *, count: int = defaults.BENCH
             row, kept = _timed_draw(pipeline, count, seed + run, replace(sampling, sampler=sampler, steps=steps))
             per_run[sampler, steps].append(row)
             # the judge's checked parts, as evaluate.models_set would make them (no B-rep check)
-            sets.append(EvalSet(name=f"{sampler.value} {steps}", meshes=[c.mesh for _, c in kept],
-                                models=[m for m, _ in kept], total=count,
-                                pieces=[piece_count(c.solid.manifold) for _, c in kept],
-                                extrusions=[len(m) for m, _ in kept]))
-            say(f"run {run + 1}/{runs} {sampler.value} {steps} steps: {row['valid']} valid of {count}, "
+            sets.append(EvalSet(name=f"{sampler.value} {steps}", meshes=[v.checked.mesh for v in kept],
+                                models=[v.model for v in kept], total=count,
+                                pieces=[piece_count(v.checked.solid.manifold) for v in kept],
+                                extrusions=[len(v.model) for v in kept], raw=row["raw"]))
+            say(f"run {run + 1}/{runs} {sampler.value} {steps} steps: {row['made']} made of {count}, "
                 f"{row['models_per_s']:.1f} models/s")
         if any(s.valid == 0 for s in sets):
             raise ValidationError(f"run {run + 1}: {', '.join(s.name for s in sets if s.valid == 0)} made no valid "

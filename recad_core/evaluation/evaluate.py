@@ -48,7 +48,7 @@ import time
 import zlib
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -95,10 +95,18 @@ class EvalSet:
     brep_valid: int | None = None
     brep_note: str = ""
     brep_checked: int | None = None
+    #: (valid parts, raw outputs) among every candidate a generator drew, where it recorded them
+    #: (`recad generate` redraws rejected candidates, so its files alone hold only valid ones).
+    raw: tuple[int, int] | None = None
 
     @property
     def valid(self) -> int:
         return len(self.meshes)
+
+    @property
+    def valid_share(self) -> float:
+        """The share of the raw outputs that are valid parts."""
+        return self.raw[0] / self.raw[1] if self.raw else self.valid / self.total
 
     @property
     def valid_brep(self) -> float | None:
@@ -108,7 +116,8 @@ class EvalSet:
         if self.brep_valid is None:
             return None
         checked = len(self.models) if self.brep_checked is None else self.brep_checked
-        return 100 * self.brep_valid / checked * len(self.models) / self.total if checked else 0.0
+        share = self.raw[0] / self.raw[1] if self.raw else len(self.models) / self.total
+        return 100 * self.brep_valid / checked * share if checked else 0.0
 
     def one_piece(self, multi: bool = False) -> float | None:
         """Percent of the valid parts (of more than one extrusion, with `multi`) that are one
@@ -141,27 +150,33 @@ def models_set(name: str, models: Sequence[CADModel], total: int | None = None, 
                    breps, f"not computed: {no_brep}" if no_brep else "", None if no_brep else limit)
 
 
-def _run_total(summary: Path) -> int:
+def _run_counts(summary: Path) -> tuple[int, tuple[int, int] | None]:
+    """A `recad generate` run's model count and (valid parts, raw outputs) among its candidates
+    (None from a summary that does not record them)."""
     data = read_json(summary, "summary ")
     if not isinstance(data, dict) or not isinstance(data.get("total"), int):
         raise RecadFileError(f"{summary}: not a recad generate summary (no integer \"total\")")
-    return data["total"]
+    drawn = data.get("candidates")
+    if not (isinstance(drawn, dict) and isinstance(drawn.get("drawn"), int) and isinstance(drawn.get("invalid"), int)
+            and drawn["drawn"] > 0):
+        return data["total"], None
+    return data["total"], (drawn["drawn"] - drawn["invalid"], drawn["drawn"])
 
 
 def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False,
              brep_limit: int | None = None) -> EvalSet:
     """A folder of `*.recad.json` models (built the way the core builds them) or, when it has
     none, of mesh files (valid when they read back as closed manifolds). A folder written by
-    `recad generate` counts Valid against its summary's total: the raw outputs, invalid ones
-    included (they leave no file)."""
+    `recad generate` counts Valid from its summary: the share of every candidate it drew that
+    was a valid part (the rejected ones leave no file)."""
     folder = Path(folder)
     name = name or folder.name
     paths = list(iter_model_paths(folder))
     if paths:
         models = [m for _, m in load_models(paths) if isinstance(m, CADModel)]
         summary = folder / "summary.json"
-        total = _run_total(summary) if summary.is_file() else len(paths)
-        return models_set(name, models, total, brep=brep, brep_limit=brep_limit)
+        total, raw = _run_counts(summary) if summary.is_file() else (len(paths), None)
+        return replace(models_set(name, models, total, brep=brep, brep_limit=brep_limit), raw=raw)
     files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in FORMATS)
     meshes = []
     for path in files:
@@ -414,7 +429,7 @@ def _subset(name: str, run: int, seed: int, n: int, limit: int | None) -> np.nda
 
 
 def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
-    row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid / method.total,
+    row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid_share,
            "Valid_brep": method.valid_brep, "Valid_brep_note": method.brep_note,
            "Valid_brep_checked": method.brep_checked,
            "OnePiece": method.one_piece(), "OnePiece_multi": method.one_piece(multi=True),

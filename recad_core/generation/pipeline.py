@@ -1,15 +1,13 @@
 """RecadPipeline: the sketch VAE, the two denoisers, their noise schedule and the retrieval
-database, and the one entry point that composes them (unconditional, guided, box-conditional
-and completion), drawing candidates until a judge accepts one (`draw`), plus sketch
+database, and the one keyword-only `generate` call that composes them (unconditional, guided,
+box-conditional and completion), drawing candidates until the judge accepts one, plus sketch
 interpolation.
 
 Stage 1 samples box coordinates E_c given the guidance E_g; stage 2 samples the latent
 sketches given the boxes E = E_c || E_g; sketches come back from the VAE decoder and, by
 default, take their nearest training sketch's vector loops (`Mode.RETRIEVAL`), else the
-decoded raster's contours (`Mode.CONTOUR`). A set's slots are grouped into boxes and their
-padding copies (`take_slots`), and its Booleans are built unions first, then subtracts. A
-sampled box is fitted to its sketch's material (`pieces.fit_to_sketch`), so a saved box is
-the extrusion's true extent.
+decoded raster's contours (`Mode.CONTOUR`). Each sampled set becomes a part in `assembly`;
+whether it is kept is the `judge.Judge`'s call.
 
 Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
 
@@ -26,9 +24,8 @@ import json
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeVar
 
 import numpy as np
 import torch
@@ -36,17 +33,17 @@ import torch
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
-from ..geometry.pieces import Verdict, fills_face, fit_to_sketch
-from ..geometry.solid import Solid
 from ..options import Conditioning, Mode, Sampling
 from ..part.boxes import Direction, Op
-from ..part.model import CADModel, Extrusion, Normalization
+from ..part.model import Extrusion
 from ..part.recad_json import read_json
 from ..part.sketch import Sketch
 from . import encoding as enc
+from .assembly import SOURCE, Generated, SampledSet, assemble, take_slots
 from .bundled import INDEX_FILE, installed_folder
-from .connect import SKETCH_CHOICES, hold_together, pull_together
+from .connect import SKETCH_CHOICES, pull_together
 from .diffusion import load_schedule, sample, save_schedule, steer, train_scheduler
+from .judge import Verdict
 from .retrieval import SketchRetrieval
 
 #: The version of the layout a saved pipeline's index (bundled.INDEX_FILE) describes.
@@ -55,67 +52,40 @@ FORMAT_VERSION = 1
 #: Component -> its folder in a saved pipeline (the index records them; these are what we write).
 COMPONENTS = {"vae": "vae", "box_denoiser": "box_denoiser", "sketch_denoiser": "sketch_denoiser",
               "scheduler": "scheduler", "retrieval": "retrieval"}
-#: The stages generate() times, in order (RecadPipeline.timings keys).
-STAGES = ("boxes", "sketches", "decode")
-#: A sampled box thinner than this along any axis is degenerate and dropped.
-MIN_BOX_SIZE = 0.01
+#: The stages generate() times, in order (RecadPipeline.timings keys): sampling the boxes, the
+#: latent sketches, decoding and assembling them, and judging the candidates.
+STAGES = ("boxes", "sketches", "decode", "geometry")
 
-
-@dataclass(frozen=True)
-class Generated:
-    """One generated model, or why there is none; `solid` is its built solid where sampling
-    built it (`connect.hold_together`), so that checking it need not build it again."""
-
-    model: CADModel | None
-    reason: str | None = None
-    solid: Solid | None = None
+#: judge(candidate) -> Verdict (`judge.Judge` is the one a run uses).
+Judge = Callable[[Generated], Verdict]
 
 
 @dataclass
 class Drawn:
-    """One model's outcome of `RecadPipeline.draw`: the last verdict (one asking for a
-    redraw when the model ran out of candidates), how many candidates were drawn, and the
-    reasons of every candidate the judge sent back."""
+    """One model's outcome of `RecadPipeline.generate`: the verdict on its last candidate
+    (the kept one when accepted), that candidate, how many were drawn, and the reasons of
+    every candidate the judge turned away."""
 
     index: int
     verdict: Verdict
+    candidate: Generated
     candidates: int
     dropped: Counter = field(default_factory=Counter)
 
+    @property
+    def model(self):
+        """The kept model, or None."""
+        return self.candidate.model if self.verdict.accepted else None
 
-T = TypeVar("T")
 
-#: judge(model index, candidate) -> Verdict
-Judge = Callable[[int, Generated], Verdict]
+def first_candidate(candidate: Generated) -> Verdict:
+    """What `generate` keeps without a judge: each model's first candidate, as it came."""
+    return Verdict(candidate.model) if candidate.model is not None else Verdict(reason=candidate.reason)
 
 
 def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
     """The noise stream of candidate `candidate` of model `index`."""
     return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
-
-
-def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given: int,
-               make: Callable[[int], T | None]) -> list[tuple[int, T]]:
-    """The slots one sampled set's new items (source >= n_given) are built from, and what
-    `make` built of each. The networks cannot tell an item's padding copies from other items
-    of its direction and op, so the new items' slots are grouped into boxes and their copies
-    (`encoding.copy_groups`), and each new item of a kind takes one of that kind's groups,
-    largest first: the first of its slots that `make` builds something of. Fewer groups than
-    items give fewer extrusions."""
-    wanted = Counter(enc.guidance_of(guide[source.index(i)]) for i in set(source) if i >= n_given)
-    slots = [slot for slot, i in enumerate(source) if i >= n_given]
-    taken = []
-    for group in enc.copy_groups(coords[slots], guide[slots], enc.DUPLICATE_TOLERANCE):
-        kind = enc.guidance_of(guide[slots[group[0]]])
-        if wanted[kind] == 0:
-            continue
-        for slot in (slots[row] for row in group):
-            made = make(slot)
-            if made is not None:
-                taken.append((slot, made))
-                wanted[kind] -= 1
-                break
-    return taken
 
 
 def _load_part(cls, folder: Path):
@@ -236,10 +206,10 @@ class RecadPipeline:
         return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
 
     def _sample_coords(self, guide: torch.Tensor, sources: list[list[int]], sampling: Sampling,
-                       generators: list[torch.Generator], known: torch.Tensor | None = None,
+                       generators: list[torch.Generator], *, known: torch.Tensor | None = None,
                        mask: torch.Tensor | None = None, n_given: int = 0) -> torch.Tensor:
         """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
-        `_assemble` takes of the boxes predicted so far (`take_slots`), and each given item's
+        `assembly.assemble` takes of the boxes predicted so far (`take_slots`), and each given item's
         first slot, are pulled into contact as they are denoised."""
         guides = guide.numpy()
         movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
@@ -272,7 +242,7 @@ class RecadPipeline:
             return coords
         return pull_together(coords, unions(coords), movable, strength=1.0)
 
-    def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator],
+    def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator], *,
                         known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
         def eps(x, t):
             return self.sketch_denoiser(x.to(self.device), boxes.to(self.device), t.to(self.device)).cpu()
@@ -327,49 +297,46 @@ class RecadPipeline:
                                       f"(at most {self.n_max})")
             self._guidance_choices(at_least=len(conditioning.complete) + 1)
 
-    def generate(self, count: int, *, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
-                 conditioning: Conditioning = Conditioning(), start: int = 0) -> list[Generated]:
-        """The first candidates of models start .. start+count-1 of `seed`, in batches of
-        `sampling.batch_size`, with no judge. Model i draws its noise from (seed, i) alone.
-        With `sampling.guidance` the number and kinds of extrusions are given; `conditioning`
-        gives their number only (the kinds are drawn from the training parts with that
-        many), or the boxes (only sketches are sampled), or a partial model whose
-        extrusions are kept and added to."""
-        self.check_options(sampling, conditioning)
-        results: list[Generated] = []
-        for first in range(start, start + count, sampling.batch_size):
-            indices = list(range(first, min(first + sampling.batch_size, start + count)))
-            results += self._batch(indices, seed, sampling, conditioning, 0)
-        return results
+    def generate(self, *, count: int, start: int = 0, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
+                 conditioning: Conditioning = Conditioning(), judge: Judge | None = None) -> list[Drawn]:
+        """Models start .. start+count-1 of `seed`, in batches of `sampling.batch_size`. Each
+        batch samples candidate 0 of all its models, then candidate 1 of those the judge
+        turned away, and so on, up to `sampling.max_candidates`; without a judge, each model
+        is its first candidate as it came (`first_candidate`). A model's outcome depends on
+        (seed, its index) and its batch alone, so a batch sampled again gives it again.
 
-    def draw(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
-             judge: Judge) -> list[Drawn]:
-        """Models `indices`, in batches of `sampling.batch_size` taken in order: each batch
-        samples candidate 0 of all its models, then candidate 1 of those the judge wants
-        drawn again, and so on, up to `sampling.max_candidates`. A model's outcome depends
-        on (seed, its index) and its batch alone, so a batch sampled again gives it again."""
+        With `sampling.guidance` the number and kinds of extrusions are given; `conditioning`
+        gives their number only (the kinds are drawn from the training parts with that many),
+        or the boxes (only sketches are sampled), or a partial model whose extrusions are
+        kept and added to."""
         self.check_options(sampling, conditioning)
+        rounds = sampling.max_candidates if judge is not None else 1
+        judge = judge or first_candidate
         out: list[Drawn] = []
-        for first in range(0, len(indices), sampling.batch_size):
-            batch = {i: Drawn(i, Verdict(), 0) for i in indices[first:first + sampling.batch_size]}
-            pending = list(batch)
-            for candidate in range(sampling.max_candidates):
+        for first in range(start, start + count, sampling.batch_size):
+            indices = range(first, min(first + sampling.batch_size, start + count))
+            batch: dict[int, Drawn] = {}
+            pending = list(indices)
+            for candidate in range(rounds):
                 if not pending:
                     break
-                results = self._batch(pending, seed, sampling, conditioning, candidate)
+                made = self._batch(pending, seed=seed, sampling=sampling, conditioning=conditioning,
+                                   candidate=candidate)
+                clock = time.perf_counter()
                 again = []
-                for i, generated in zip(pending, results):
-                    drawn = batch[i]
-                    drawn.verdict, drawn.candidates = judge(i, generated), candidate + 1
-                    if drawn.verdict.redraw:
+                for i, generated in zip(pending, made):
+                    drawn = batch.setdefault(i, Drawn(i, Verdict(), generated, 0))
+                    drawn.verdict, drawn.candidate, drawn.candidates = judge(generated), generated, candidate + 1
+                    if not drawn.verdict.accepted:
                         drawn.dropped[drawn.verdict.reason] += 1
                         again.append(i)
-                pending = again
-            out += batch.values()
+                self._lap("geometry", clock)
+                pending = again if judge is not first_candidate else []
+            out += [batch[i] for i in indices]
         return out
 
     def _items(self, rng: np.random.Generator, sampling: Sampling, conditioning: Conditioning,
-               fixed: list[Extrusion]) -> list[tuple[Direction, Op]]:
+               fixed: tuple[Extrusion, ...]) -> list[tuple[Direction, Op]]:
         """The (direction, op) of each extrusion of one model: given, or drawn from the histogram."""
         if conditioning.boxes is not None:
             return [(x.direction, x.op) for x in conditioning.boxes]
@@ -385,14 +352,15 @@ class RecadPipeline:
                 extra.remove(item)
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
-    def _batch(self, indices: list[int], seed: int, sampling: Sampling, conditioning: Conditioning,
+    def _batch(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
                candidate: int) -> list[Generated]:
+        """Candidate `candidate` of each of models `indices`, sampled as one batch."""
         n = len(indices)
         boxes = conditioning.boxes
         rngs = [candidate_rng(seed, i, candidate) for i in indices]
         generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
-        fixed = [] if conditioning.complete is None else list(conditioning.complete.extrusions)
-        given = fixed or list(boxes or [])
+        fixed = () if conditioning.complete is None else conditioning.complete.extrusions
+        given = boxes or tuple(e.box for e in fixed)  # the boxes whose coordinates are known
         sources, guides = [], []
         known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
         known = np.zeros((n, self.n_max), bool)
@@ -403,7 +371,7 @@ class RecadPipeline:
             guides.append([enc.guidance_vector(*items[i]) for i in source])
             for slot, i in enumerate(source):
                 if i < len(given):
-                    known_coords[b, slot] = enc.box_coords(given[i] if boxes is not None else given[i].box)
+                    known_coords[b, slot] = enc.box_coords(given[i])
                     known[b, slot] = True
         guide = torch.as_tensor(np.asarray(guides, np.float32))
         clock = time.perf_counter()
@@ -411,8 +379,8 @@ class RecadPipeline:
             coords = torch.as_tensor(known_coords)
         else:
             mask = torch.as_tensor(known)[..., None] if fixed else None
-            coords = self._sample_coords(guide, sources, sampling, generators,
-                                         torch.as_tensor(known_coords) if fixed else None, mask, len(fixed))
+            coords = self._sample_coords(guide, sources, sampling, generators, mask=mask, n_given=len(fixed),
+                                         known=torch.as_tensor(known_coords) if fixed else None)
         clock = self._lap("boxes", clock)
         known_latents = mask = None
         if fixed:
@@ -423,12 +391,18 @@ class RecadPipeline:
                     if i < len(fixed):
                         known_latents[b, slot] = fixed_latents[i]
             mask = torch.as_tensor(known)[..., None, None, None]
-        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known_latents, mask)
+        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known=known_latents,
+                                       mask=mask)
         clock = self._lap("sketches", clock)
         sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
         rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
-        out = [self._assemble(coords[b].numpy(), guide[b].numpy(), sketches[rows[b]], choices[rows[b]],
-                              sampling.mode, sources[b], given, conditioning.normalization, seed, i, candidate)
+
+        def near(entries: list[int]) -> list[Sketch]:
+            return self.near_sketches(entries, sampling.mode)
+
+        out = [assemble(SampledSet(coords[b].numpy(), guide[b].numpy(), sources[b], sketches[rows[b]], choices[rows[b]]),
+                        near=near, boxes=boxes or (), kept=fixed, normalization=conditioning.normalization,
+                        provenance={"source": SOURCE, "seed": seed, "index": i, "candidate": candidate})
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
@@ -460,58 +434,6 @@ class RecadPipeline:
         now = time.perf_counter()
         self.timings[stage] += now - since
         return now
-
-    def _assemble(self, coords, guide, sketches, choices, mode, source, given, normalization, seed, index,
-                  candidate) -> Generated:
-        """A CADModel from one sampled set. `given` items (whole extrusions when completing, boxes
-        when box-conditional) keep their order and values; the sampled items take their slots by
-        `take_slots`, the first with a usable box and sketch, the box fitted to the sketch.
-        Sampled items follow, unions first. A model in pieces may take other near sketches
-        (`choices`: database entries for each slot, `near_sketches`) where they join it
-        (`connect.hold_together`)."""
-        extrusions, slots = [], []
-        for i, item in enumerate(given):
-            if isinstance(item, Extrusion):
-                extrusions.append(item)
-                slots.append(None)
-                continue
-            slot = source.index(i)
-            if sketches[slot] is None:
-                return Generated(None, "empty sketch")
-            extrusions.append(Extrusion(item, sketches[slot]))
-            slots.append(slot)
-
-        def fitted(slot: int, sketch: Sketch | None) -> Extrusion | None:
-            box = enc.decode_box(coords[slot], guide[slot], MIN_BOX_SIZE)
-            return fit_to_sketch(box, sketch, MIN_BOX_SIZE) if box is not None and sketch is not None else None
-
-        new = take_slots(coords, guide, source, len(given), lambda slot: fitted(slot, sketches[slot]))
-        new.sort(key=lambda se: se[1].box.op is Op.SUBTRACT)  # stable: unions first, then cuts
-        extrusions += [extrusion for _, extrusion in new]
-        slots += [slot for slot, _ in new]
-        if given and isinstance(given[0], Extrusion) and not new:
-            return Generated(None, "nothing added")
-        if not extrusions or extrusions[0].box.op is not Op.UNION:
-            return Generated(None, "no union box")
-
-        def alternatives(e: int) -> list[Extrusion]:
-            slot = slots[e]
-            if slot is None:
-                return []
-            others = self.near_sketches(choices[slot], mode)
-            if e < len(given):  # a given box: only sketches that fill it (`PieceRule`)
-                return [Extrusion(given[e], sketch) for sketch in others if fills_face(sketch)]
-            return [x for x in (fitted(slot, sketch) for sketch in others) if x is not None]
-
-        provenance = {"source": "recad.generate", "seed": seed, "index": index, "candidate": candidate}
-        model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, f"{index:06d}")
-        if not any(choices):
-            return Generated(model)
-        model, solid = hold_together(model, alternatives)
-        near = [e for e, (own, kept) in enumerate(zip(extrusions, model.extrusions)) if own is not kept]
-        if near:  # the extrusions that took a near sketch in place of their latent's own
-            model = replace(model, provenance={**provenance, "near_sketches": near})
-        return Generated(model, solid=solid)
 
     # --- interpolation ------------------------------------------------------------------
 

@@ -1,7 +1,8 @@
 """One-piece parts: how many pieces a solid falls into, whether a box layout's union boxes
 hold together as one group, whether a sketch reaches all four sides of its box face (boxes
 are the extrusions' extents, as the paper defines them), fitting a sampled box to its
-sketch, and the rule a sampled candidate must pass (`PieceRule`).
+sketch, and the rule a sampled candidate must pass beyond being a valid part (`PieceRule`;
+the judge that applies it is `generation/judge.py`).
 
 A sketch's material is taken as the solid builds it (`solid.unit_cross_section`): its
 vector profiles, or the contours of its finest raster.
@@ -19,8 +20,7 @@ from manifold3d import Manifold, Mesh
 from ..part.boxes import ExtrusionBox, Op
 from ..part.model import CADModel, Extrusion
 from ..part.sketch import Sketch
-from .solid import GRID, Solid, build_solid, unit_cross_section
-from .validity import CHECK_FORMAT, check_part
+from .solid import GRID, build_solid, unit_cross_section
 
 #: A sketch reaches a side of its face when its material comes this close (unit-square units).
 REACH_TOLERANCE = 1e-6
@@ -139,17 +139,6 @@ def fit_to_sketch(box: ExtrusionBox, sketch: Sketch, min_size: float) -> Extrusi
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """A judge's answer on one candidate: what it keeps (accepted), or why not and whether
-    another candidate of the same model should be drawn."""
-
-    kept: object | None = None
-    reason: str | None = None
-    detail: str = ""
-    redraw: bool = False
-
-
-@dataclass(frozen=True)
 class PieceRule:
     """What a sampled candidate must be beyond a valid part: one piece (when `one_piece`),
     and with every extrusion in `fill` (given boxes whose sketches were sampled) reaching
@@ -187,25 +176,6 @@ class PieceRule:
             return None
         count = piece_count(manifold)
         return (PIECES, f"{count} pieces") if count > 1 else None
-
-    def judge(self, model: CADModel | None, *, reason: str | None = None, fmt: str = CHECK_FORMAT,
-              denormalize: bool = False, redraw_invalid: bool = False, solid: Solid | None = None) -> Verdict:
-        """The verdict on one sampled candidate (`reason` says why there is no model): kept
-        as (model, checked part) when it is a valid part that the rule accepts; drawn again
-        when it is in pieces or leaves a given box unfilled, and, with `redraw_invalid`,
-        when it is not a valid part either."""
-        if model is None:
-            return Verdict(reason=reason or "no model", redraw=redraw_invalid)
-        problem = self.sketch_problem(model)
-        if problem:
-            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-        checked = check_part(model, fmt=fmt, denormalize=denormalize, solid=solid)
-        if not checked.valid:
-            return Verdict(reason=checked.reason, detail=checked.detail, redraw=redraw_invalid)
-        problem = self.solid_problem(checked.solid.manifold)
-        if problem:
-            return Verdict(reason=problem[0], detail=problem[1], redraw=True)
-        return Verdict(kept=(model, checked))
 
     def describe(self) -> dict:
         return {"one_piece": self.one_piece, "fill_boxes": len(self.fill), "pieces_allowed_because": self.why or None}

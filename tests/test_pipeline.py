@@ -309,7 +309,7 @@ def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
     from recad_core.geometry.pieces import union_groups
 
     apart = RecadPipeline(pipeline.vae, ApartLayout(pipeline.schedule, pipeline.box_denoiser.config), pipeline.sketch_denoiser,
-                          pipeline.retrieval, pipeline.schedule)
+                          pipeline.retrieval, schedule=pipeline.schedule)
     items = [(Direction.Z, Op.UNION), (Direction.X, Op.UNION), (Direction.Y, Op.UNION), (Direction.Z, Op.SUBTRACT)]
     sources = [[int(i) for i in np.random.default_rng(b).permutation(4)] for b in range(8)]
     guide = torch.as_tensor(np.array([[enc.guidance_vector(*items[i]) for i in src] for src in sources]))
@@ -366,7 +366,7 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
     retrieval = SketchRetrieval(torch.stack([torch.zeros(48), torch.full((48,), 1e3)]),
                                 [Sketch(two_strips).to_dict(), Sketch(np.ones((32, 32), bool)).to_dict()])
     database = RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval,
-                             pipeline.schedule)
+                             schedule=pipeline.schedule)
     guidance = parse_guidance("z:union")
     for connect, pieces, near in ((0.0, 2, None), (1.0, 1, [0])):
         made = [g.model for g in database.generate(count=6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))

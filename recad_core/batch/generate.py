@@ -33,6 +33,7 @@ import json
 import sys
 import time
 from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
@@ -41,7 +42,7 @@ from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..generation.judge import Judge, invalid_candidates
-from ..generation.pipeline import STAGES, RecadPipeline
+from ..generation.pipeline import STAGES, Drawn, RecadPipeline
 from ..geometry.mesh_export import EXPORT_FORMATS
 from ..options import Conditioning, Sampling
 from ..part.recad_json import SUFFIX, read_json, save
@@ -126,6 +127,61 @@ def _resume_mismatch(old: dict, new: dict) -> str | None:
     return ", ".join(shown + [f"other {k}" for k in diff if k in whole])
 
 
+@dataclass
+class _RunState:
+    """What a run has done: the indices done, the models with no part (index -> (reason,
+    detail)) and the candidates drawn per index (index -> (candidates, rejected reasons))."""
+
+    done: set[int] = field(default_factory=set)
+    failed: dict[int, tuple[str, str]] = field(default_factory=dict)
+    drawn: dict[int, tuple[int, Counter]] = field(default_factory=dict)
+
+    @classmethod
+    def resumed(cls, out: Path, *, count: int, fmt: str, options: dict) -> "_RunState":
+        """The state an earlier run in `out` left: its files, and what its progress file
+        records, refused when that run had other options."""
+        state = cls()
+        record = _read_progress(out / PROGRESS_FILE)
+        if record is not None:
+            mismatch = _resume_mismatch(record[0], options)
+            if mismatch:
+                raise ValidationError(f"cannot resume in {out}: it holds a run with other options ({mismatch}); "
+                                      f"use another output folder or leave out resume")
+        earlier, earlier_drawn = (record[1], record[2]) if record else ({}, {})
+        for i in range(count):
+            if all(p.exists() for p in output_paths(out, i, fmt)):
+                state.done.add(i)
+            elif i in earlier:
+                state.done.add(i)
+                state.failed[i] = earlier[i]
+            if i in state.done and i in earlier_drawn:
+                state.drawn[i] = earlier_drawn[i]
+        return state
+
+    def write(self, outcome: Drawn, out: Path, fmt: str) -> None:
+        """A model's files (its part, or none: no stale file from an earlier run may stand for
+        a model with no part), recorded as done."""
+        i, verdict = outcome.index, outcome.verdict
+        paths = output_paths(out, i, fmt)
+        if verdict.accepted:
+            if fmt != JSON_ONLY:
+                write_atomic(paths[1], verdict.data)
+            save(verdict.model, paths[0])
+            self.failed.pop(i, None)
+        else:
+            for path in paths:
+                path.unlink(missing_ok=True)
+            self.failed[i] = (verdict.reason, verdict.detail)
+        self.done.add(i)
+
+    def save(self, path: Path, options: dict) -> None:
+        write_atomic(path, json.dumps({
+            "options": options, "valid": sorted(self.done - self.failed.keys()),
+            "failed": {str(i): {"reason": r, "detail": d} for i, (r, d) in sorted(self.failed.items())},
+            "candidates": {str(i): {"drawn": k, "dropped": dict(sorted(c.items()))}
+                           for i, (k, c) in sorted(self.drawn.items())}}) + "\n")
+
+
 def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = defaults.SEED,
                  fmt: str = defaults.MESH_FORMAT, sampling: Sampling = Sampling(),
                  conditioning: Conditioning = Conditioning(), resume: bool = False, progress: bool = True,
@@ -140,81 +196,41 @@ def run_generate(pipeline: RecadPipeline, out: Path, *, count: int, seed: int = 
     judge = Judge.of(sampling, conditioning, fmt=None if fmt == JSON_ONLY else fmt)
     out = Path(out)
     options = run_options(count=count, seed=seed, fmt=fmt, sampling=sampling, conditioning=conditioning)
-    progress_path = out / PROGRESS_FILE
-
-    failed: dict[int, tuple[str, str]] = {}
-    drawn: dict[int, tuple[int, Counter]] = {}  # index -> (candidates, dropped reasons)
-    done: set[int] = set()
-    if resume:
-        record = _read_progress(progress_path)
-        if record is not None:
-            mismatch = _resume_mismatch(record[0], options)
-            if mismatch:
-                raise ValidationError(f"cannot resume in {out}: it holds a run with other options ({mismatch}); "
-                                      f"use another output folder or leave out resume")
-        earlier, earlier_drawn = (record[1], record[2]) if record else ({}, {})
-        for i in range(count):
-            if all(p.exists() for p in output_paths(out, i, fmt)):
-                done.add(i)
-            elif i in earlier:
-                done.add(i)
-                failed[i] = earlier[i]
-            if i in done and i in earlier_drawn:
-                drawn[i] = earlier_drawn[i]
-    skipped = len(done)
+    state = _RunState.resumed(out, count=count, fmt=fmt, options=options) if resume else _RunState()
+    skipped = len(state.done)
     out.mkdir(parents=True, exist_ok=True)
-
-    def save_progress() -> None:
-        write_atomic(progress_path, json.dumps({
-            "options": options, "valid": sorted(done - failed.keys()),
-            "failed": {str(i): {"reason": r, "detail": d} for i, (r, d) in sorted(failed.items())},
-            "candidates": {str(i): {"drawn": k, "dropped": dict(sorted(c.items()))}
-                           for i, (k, c) in sorted(drawn.items())}}) + "\n")
 
     timings_before = Counter(pipeline.timings)
     batches = 0
     clock = time.perf_counter()
-
     bar = tqdm(total=count, initial=skipped, unit="model", desc="generate", file=sys.stderr, disable=not progress)
     try:
         for start in range(0, count, sampling.batch_size):
             n = min(sampling.batch_size, count - start)
-            if all(i in done for i in range(start, start + n)):
+            if all(i in state.done for i in range(start, start + n)):
                 continue
             results = pipeline.generate(count=n, start=start, seed=seed, sampling=sampling,
                                         conditioning=conditioning, judge=judge)
             batches += 1
             for outcome in results:
-                i = outcome.index
-                drawn[i] = (outcome.candidates, outcome.dropped)
-                if i in done:
-                    continue
-                paths = output_paths(out, i, fmt)
-                verdict = outcome.verdict
-                if verdict.accepted:
-                    if fmt != JSON_ONLY:
-                        write_atomic(paths[1], verdict.data)
-                    save(verdict.model, paths[0])
-                    failed.pop(i, None)
-                else:
-                    for p in paths:  # no stale file from an earlier run may stand for a model with no part
-                        p.unlink(missing_ok=True)
-                    failed[i] = (verdict.reason, verdict.detail)
-                done.add(i)
-                bar.update()
-            save_progress()
+                state.drawn[outcome.index] = (outcome.candidates, outcome.dropped)
+                if outcome.index not in state.done:
+                    state.write(outcome, out, fmt)
+                    bar.update()
+            state.save(out / PROGRESS_FILE, options)
     finally:
         bar.close()
-    if not progress_path.exists():
-        save_progress()
+    if not (out / PROGRESS_FILE).exists():
+        state.save(out / PROGRESS_FILE, options)
     wall = time.perf_counter() - clock
 
+    failed = state.failed
     seconds = {stage: pipeline.timings[stage] - timings_before[stage] for stage in STAGES}
     invalid = Counter(reason for reason, _ in failed.values())  # every model here ran out of candidates
     summary = {"out": str(out), "total": count, "valid": count - len(failed), "invalid": dict(sorted(invalid.items())),
                "draw_limit_reached": len(failed), "skipped": skipped, "generated": count - skipped,
                "batches_sampled": batches, "one_piece_rule": judge.rule.describe(),
-               "candidates": candidate_summary(drawn, failed, count), "seconds": seconds, "wall_seconds": wall,
+               "candidates": candidate_summary(state.drawn, failed, count), "seconds": seconds, "wall_seconds": wall,
                "options": {**options, **(info or {})},
                "failures": [{"index": i, "reason": r, "detail": d} for i, (r, d) in sorted(failed.items())]}
     write_atomic(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")

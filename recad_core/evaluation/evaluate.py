@@ -341,7 +341,7 @@ def _scan(bounds: np.ndarray, order: np.ndarray, best: float, exact: Callable[[n
     return best, arg
 
 
-def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, device: str = defaults.DEVICE,
+def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, *, device: str = defaults.DEVICE,
                     candidates: int | None = defaults.EVAL_CANDIDATES, nodes: int = NODES,
                     workers: int = WORKERS) -> Matches:
     """COV / MMD minima between generated clouds a (M, n, 3) and references b (K, n, 3).

@@ -34,7 +34,7 @@ from .. import defaults
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..options import Conditioning, Mode, Sampling
-from ..part.boxes import Direction, Op
+from ..part.boxes import Direction, ExtrusionBox, Op
 from ..part.model import Extrusion
 from ..part.recad_json import read_json
 from ..part.sketch import Sketch
@@ -138,7 +138,7 @@ def read_index(root: Path) -> tuple[dict[str, Path], int]:
 
 
 class RecadPipeline:
-    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, schedule=None,
+    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, *, schedule=None,
                  device: str = defaults.DEVICE):
         """`schedule` is the diffusers DDPMScheduler the denoisers were trained on (default:
         the schedule of new training runs, `diffusion.train_scheduler()`)."""
@@ -176,7 +176,7 @@ class RecadPipeline:
                                  f"{box_denoiser.config.n_max} slots")
         return cls(_load_part(AutoencoderKL, folders["vae"]), box_denoiser,
                    _load_part(SketchDenoiser, folders["sketch_denoiser"]), SketchRetrieval.load(folders["retrieval"]),
-                   load_schedule(folders["scheduler"]), device)
+                   schedule=load_schedule(folders["scheduler"]), device=device)
 
     def save_pretrained(self, path: str | Path) -> None:
         """Every component, then the index (so a half-written folder does not load)."""
@@ -352,18 +352,15 @@ class RecadPipeline:
                 extra.remove(item)
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
-    def _batch(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
-               candidate: int) -> list[Generated]:
-        """Candidate `candidate` of each of models `indices`, sampled as one batch."""
-        n = len(indices)
-        boxes = conditioning.boxes
-        rngs = [candidate_rng(seed, i, candidate) for i in indices]
-        generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
+    def _slots(self, rngs: list[np.random.Generator], sampling: Sampling, conditioning: Conditioning,
+               given: tuple[ExtrusionBox, ...]) -> tuple[list[list[int]], torch.Tensor, np.ndarray, np.ndarray]:
+        """Each model's slots: the item each slot stands for (padded by duplication), the
+        slots' guidance (B, N, 5), and the coordinates (B, N, 6) of the slots whose box is
+        given, with their mask (B, N)."""
         fixed = () if conditioning.complete is None else conditioning.complete.extrusions
-        given = boxes or tuple(e.box for e in fixed)  # the boxes whose coordinates are known
         sources, guides = [], []
-        known_coords = np.zeros((n, self.n_max, enc.COORDS), np.float32)
-        known = np.zeros((n, self.n_max), bool)
+        known_coords = np.zeros((len(rngs), self.n_max, enc.COORDS), np.float32)
+        known = np.zeros((len(rngs), self.n_max), bool)
         for b, rng in enumerate(rngs):
             items = self._items(rng, sampling, conditioning, fixed)
             source = [int(i) for i in enc.padded_sources(len(items), self.n_max, rng)]
@@ -373,7 +370,18 @@ class RecadPipeline:
                 if i < len(given):
                     known_coords[b, slot] = enc.box_coords(given[i])
                     known[b, slot] = True
-        guide = torch.as_tensor(np.asarray(guides, np.float32))
+        return sources, torch.as_tensor(np.asarray(guides, np.float32)), known_coords, known
+
+    def _batch(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
+               candidate: int) -> list[Generated]:
+        """Candidate `candidate` of each of models `indices`, sampled as one batch."""
+        boxes = conditioning.boxes
+        fixed = () if conditioning.complete is None else conditioning.complete.extrusions
+        rngs = [candidate_rng(seed, i, candidate) for i in indices]
+        generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
+        # the boxes whose coordinates are known: a layout's, or the kept extrusions'
+        sources, guide, known_coords, known = self._slots(rngs, sampling, conditioning,
+                                                          boxes or tuple(e.box for e in fixed))
         clock = time.perf_counter()
         if boxes is not None:
             coords = torch.as_tensor(known_coords)
@@ -385,7 +393,7 @@ class RecadPipeline:
         known_latents = mask = None
         if fixed:
             fixed_latents = self.encode_sketches(np.stack([e.sketch.raster for e in fixed]))
-            known_latents = torch.zeros((n, self.n_max, 3, 4, 4))
+            known_latents = torch.zeros((len(indices), self.n_max, 3, 4, 4))
             for b, source in enumerate(sources):
                 for slot, i in enumerate(source):
                     if i < len(fixed):
@@ -395,7 +403,7 @@ class RecadPipeline:
                                        mask=mask)
         clock = self._lap("sketches", clock)
         sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
-        rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(n)]
+        rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(len(indices))]
 
         def near(entries: list[int]) -> list[Sketch]:
             return self.near_sketches(entries, sampling.mode)

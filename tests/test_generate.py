@@ -422,10 +422,13 @@ def test_the_rule_keeps_one_piece_parts_drawn_again_from_each_models_own_stream(
     dropped = allowed["candidates"]["dropped"]
     assert "pieces" not in dropped and allowed["candidates"]["drawn"] == 16 + sum(dropped.values())
     assert allowed["candidates"]["invalid"] == sum(dropped.values())
+    compared = 0
     for i in valid_indices(allowed):
         text = (tmp_path / "allow" / f"{i}.recad.json").read_text()
         if one_piece(load(tmp_path / "allow" / f"{i}.recad.json")) and i in valid_indices(ruled):
             assert (tmp_path / "rule" / f"{i}.recad.json").read_text() == text
+            compared += 1
+    assert compared > 0
     # a model that runs out of candidates is invalid with its last reason
     for i, value in candidates.items():
         if value["dropped"].get("pieces", 0) == value["drawn"]:

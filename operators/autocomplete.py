@@ -29,5 +29,5 @@ class RECAD_OT_autocomplete(RecadOperator, bpy.types.Operator):
     def run(self, context, progress) -> str:
         result = active_result(context)
         before = len(result.children)
-        autocomplete(settings(context), result, self.seed, progress)
+        autocomplete(settings(context), result, seed=self.seed, progress=progress)
         return f"{result.name}: {before} -> {len(result.children)} extrusions"

@@ -1,5 +1,5 @@
-"""recad.export: the selected results as STL / OBJ / GLB files, or STEP when OCP is installed
-(File > Export > RECAD Result)."""
+"""recad.export: the selected results as the mesh files Export Result offers, or STEP when
+OCP is installed (File > Export > RECAD Result; the formats are `formats.TABLE`'s)."""
 
 from pathlib import Path
 
@@ -11,18 +11,18 @@ from ..recad_blender.generation import export_result
 from ..recad_blender.objects import scene_results
 from ..recad_blender.step_export import export_step, step_available
 from ..recad_core.errors import ValidationError
+from ..recad_core.geometry.formats import STEP, Front, offered_by
 from .base import RecadOperator, active_result
 
-FORMATS = [("STL", "STL", "Stereolithography (.stl)"), ("OBJ", "OBJ", "Wavefront OBJ (.obj)"),
-           ("GLB", "GLB", "Binary glTF (.glb)")]
-STEP = ("STEP", "STEP", "STEP AP214 B-rep with true arcs and circles (.step)")
-_WITH_STEP = [*FORMATS, STEP]
+#: The enum items of what Export Result offers (`formats.TABLE`), without and with STEP; kept
+#: at module level, as Blender needs for a dynamic enum.
+_ITEMS = {step: [(f.name.upper(), f.label, f.description) for f in offered_by(Front.BLENDER_EXPORT, step=step)]
+          for step in (False, True)}
 
 
 def format_items(self, context) -> list:
-    """The mesh formats, and STEP when OCP is installed (the lists live at module level, as
-    Blender needs for a dynamic enum)."""
-    return _WITH_STEP if step_available() else FORMATS
+    """The mesh formats, and STEP when OCP is installed."""
+    return _ITEMS[step_available()]
 
 
 def targets(context) -> list:
@@ -87,7 +87,8 @@ class RECAD_OT_export(RecadOperator, ExportHelper, bpy.types.Operator):
         suffix = extension(self.format)
         paths = [base.with_suffix(suffix)] if len(chosen) == 1 else \
             [base.with_name(f"{base.stem}_{i}{suffix}") for i in range(len(chosen))]
-        write = export_step if self.format == STEP[0] else lambda r, p: export_result(r, p, self.format.lower())
+        fmt = self.format.lower()
+        write = export_step if fmt == STEP else lambda r, p: export_result(r, p, fmt)
         for k, (result, path) in enumerate(zip(chosen, paths)):
             write(result, path)
             progress((k + 1) / len(chosen))

@@ -6,6 +6,7 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
 from ..recad_blender.generation import generate_random
 from ..recad_blender.preferences import settings
 from ..recad_core import defaults
+from ..recad_core.options import parse_guidance
 from .base import RecadOperator
 
 
@@ -33,6 +34,9 @@ class RECAD_OT_generate(RecadOperator, bpy.types.Operator):
         return context.mode == "OBJECT" and context.scene is not None
 
     def run(self, context, progress) -> str:
-        outcome = generate_random(context, settings(context), self.count, self.seed, self.guidance, self.extrusions,
-                                  self.size, tuple(context.scene.cursor.location), self.replace, progress)
+        guidance = parse_guidance(self.guidance) if self.guidance.strip() else None
+        outcome = generate_random(context, settings(context), count=self.count, seed=self.seed, guidance=guidance,
+                                  extrusions=self.extrusions or None, size=self.size,
+                                  location=tuple(context.scene.cursor.location), replace=self.replace,
+                                  progress=progress)
         return outcome.describe("Generate")

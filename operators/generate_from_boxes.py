@@ -35,6 +35,6 @@ class RECAD_OT_generate_from_boxes(RecadOperator, bpy.types.Operator):
 
     def run(self, context, progress) -> str:
         boxes = scene_boxes(context, selected_only=self.only_selected)
-        outcome = generate_from_boxes(context, settings(context), boxes, self.count, self.seed, self.replace,
-                                      progress)
+        outcome = generate_from_boxes(context, settings(context), boxes, count=self.count, seed=self.seed,
+                                      replace=self.replace, progress=progress)
         return outcome.describe(f"Generate from {len(boxes)} boxes")

@@ -5,6 +5,8 @@ from bpy.props import BoolProperty, IntProperty
 
 from ..recad_blender.generation import interpolate
 from ..recad_blender.preferences import settings
+from ..recad_core import defaults
+from ..recad_core.generation.interpolation import MIN_FRAMES
 from .base import RecadOperator, active_result
 
 
@@ -25,7 +27,8 @@ class RECAD_OT_interpolate(RecadOperator, bpy.types.Operator):
                              description="Which extrusion of the active result morphs (its Boolean order)")
     extrusion_b: IntProperty(name="Extrusion of other", default=0, min=0,
                              description="The extrusion of the other result whose sketch it morphs into")
-    steps: IntProperty(name="Steps", default=5, min=2, max=32, description="Frames from start to end, both included")
+    steps: IntProperty(name="Steps", default=defaults.INTERPOLATE_FRAMES, min=MIN_FRAMES, max=32,
+                       description="Frames from start to end, both included")
     replace: BoolProperty(name="Replace earlier", default=True,
                           description="Remove the frames this operator made before")
 
@@ -39,6 +42,6 @@ class RECAD_OT_interpolate(RecadOperator, bpy.types.Operator):
 
     def run(self, context, progress) -> str:
         a, b = _pair(context)
-        outcome = interpolate(context, settings(context), a, b, self.extrusion_a, self.extrusion_b, self.steps,
-                              self.replace)
+        outcome = interpolate(context, settings(context), a, b, extrusion=(self.extrusion_a, self.extrusion_b),
+                              frames=self.steps, replace=self.replace)
         return outcome.describe(f"Interpolate {a.name} -> {b.name}")

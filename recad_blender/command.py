@@ -2,8 +2,11 @@
 
 Blender's `-c` dispatch is C code, so the same `main(argv)` is what `python -m recad_blender`
 and the tests call. It generates into the open scene (from noise, or into its box empties),
-then writes one mesh per model, a .blend with the results, `summary.json` and a preview
-picture."""
+then writes one file per model, a .blend with the results, `summary.json` and a preview
+picture. Its options are `recad generate`'s, with the same names and defaults
+(`commands.generate.add_generation_options`), except that the RECAD preferences supply
+those they hold; and its exit status is `recad`'s: 2 for a user error, 1 for a bug (or for
+missing packages, before any option is read)."""
 
 from __future__ import annotations
 
@@ -18,41 +21,46 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..recad_core.generation import bundled
 from ..recad_core.errors import RecadError, ValidationError
 from . import deps
-from .preferences import SKETCH_MODES
+from .preferences import Settings
 from .preferences import settings as read_settings
 
-FORMATS = ("stl", "obj", "glb", "blend")
 log = logging.getLogger("recad")
+#: The options whose defaults are the preferences' values (the model: their Model or Weights).
+PREFERRED = ("steps", "mode", "allow_pieces", "device", "model")
 
 
 def _parser() -> argparse.ArgumentParser:
+    """Built on call: the core's option definitions import the geometry packages."""
+    from ..recad_core.commands.generate import add_generation_options
+    from ..recad_core.commands.shared import DefaultsFrom
+    from ..recad_core.geometry.formats import Front
+
     parser = argparse.ArgumentParser(prog="blender --background [layout.blend] --command recad",
                                      description="RECAD batch generation inside Blender")
     sub = parser.add_subparsers(dest="command", required=True)
     gen = sub.add_parser("generate", help="generate models into the scene and write them out")
-    gen.add_argument("--count", type=int, default=1, help="number of models (variants with --from-boxes)")
-    gen.add_argument("--out", type=Path, required=True, help="output folder")
-    gen.add_argument("--from-boxes", action="store_true", help="fill the scene's RECAD box empties")
-    gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--format", choices=FORMATS, default="stl", help="mesh format (blend: the .blend only)")
+    given = add_generation_options(gen, front=Front.BLENDER_BATCH,
+                                   writes="<n>.<format>, results.blend, summary.json and preview.png",
+                                   elsewhere=DefaultsFrom(PREFERRED, "the RECAD preferences"))
+    given.add_argument("--from-boxes", action="store_true",
+                       help="fill the scene's RECAD box empties (--boxes adds them from a file first)")
     gen.add_argument("--blend", type=Path, help="open this .blend first (the box layout)")
-    gen.add_argument("--boxes", type=Path, help="add box empties from a JSON list of {min, max, direction, op} "
-                     "(world units) to the scene first; implies --from-boxes")
-    gen.add_argument("--model", choices=bundled.NAMES,
-                     help="the bundled model, instead of the preferences' Model or Weights. "
-                          + bundled.choosing_help().replace("%", "%%"))
-    gen.add_argument("--steps", type=int, help="sampling steps (default: the preferences' value)")
-    gen.add_argument("--mode", choices=[m.lower() for m, *_ in SKETCH_MODES], help="sketch mode (default: preferences)")
-    gen.add_argument("--guidance", default="", help="kinds of extrusions, e.g. z:union,z:subtract")
-    gen.add_argument("--extrusions", type=int, default=0, help="number of extrusions (0: as trained)")
-    gen.add_argument("--threads", type=int, help="CPU threads for the model (0: all cores; default: preferences)")
-    gen.add_argument("--allow-pieces", action="store_true", default=None,
-                     help="keep parts that fall into several pieces (default: the preferences' value)")
+    gen.add_argument("--threads", type=int, help="CPU threads for the model (0: all cores; default: the RECAD "
+                                                 "preferences)")
     gen.add_argument("--no-preview", action="store_true", help="skip the preview picture")
     return parser
+
+
+def settings_of(args: argparse.Namespace, preferred: Settings) -> Settings:
+    """The preferences with the options given in their place; --model or --weights replaces
+    both the preferences' Model and Weights."""
+    given = {f.name: getattr(args, f.name) for f in dataclasses.fields(Settings)
+             if getattr(args, f.name, None) is not None}
+    if args.model is not None or args.weights is not None:
+        given["weights"] = str(Path(args.weights).resolve()) if args.weights is not None else ""
+    return dataclasses.replace(preferred, **given)
 
 
 def add_boxes_from_json(context, path: Path) -> list:
@@ -76,6 +84,7 @@ def add_boxes_from_json(context, path: Path) -> list:
 
 def generate(args: argparse.Namespace) -> dict:
     from ..recad_core.fileio import write_atomic
+    from ..recad_core.geometry.formats import BLEND
     from . import render_preview
     from .box_empties import scene_boxes
     from .generation import export_result, generate_from_boxes, generate_random
@@ -86,57 +95,57 @@ def generate(args: argparse.Namespace) -> dict:
         bpy.ops.wm.open_mainfile(filepath=str(args.blend))
     context = bpy.context
     if args.boxes is not None:
-        add_boxes_from_json(context, args.boxes)
-    chosen = read_settings(context)
-    if args.model is not None:  # named here, a bundled model replaces the preferences' Weights folder too
-        chosen = dataclasses.replace(chosen, model=args.model, weights="")
-    chosen = dataclasses.replace(chosen, steps=args.steps or chosen.steps, mode=args.mode or chosen.mode,
-                                 threads=chosen.threads if args.threads is None else args.threads,
-                                 allow_pieces=args.allow_pieces or chosen.allow_pieces)
+        add_boxes_from_json(context, Path(args.boxes))
+    chosen = settings_of(args, read_settings(context))
+    from_boxes = args.from_boxes or args.boxes is not None
     clock = time.perf_counter()
-    if args.from_boxes or args.boxes is not None:
-        outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), args.count,
-                                      args.seed)
+    if from_boxes:
+        outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), count=args.count,
+                                      seed=args.seed)
     else:
-        outcome = generate_random(context, chosen, args.count, args.seed, args.guidance, args.extrusions)
+        outcome = generate_random(context, chosen, count=args.count, seed=args.seed, guidance=args.guidance,
+                                  extrusions=args.extrusions)
     seconds = time.perf_counter() - clock
-    args.out.mkdir(parents=True, exist_ok=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     files = []
-    if args.format != "blend":
-        files = [str(export_result(r, args.out / f"{i}.{args.format}")) for i, r in enumerate(outcome.results)]
-    blend = args.out / "results.blend"
+    if args.format != BLEND:
+        files = [str(export_result(r, out / f"{i}.{args.format}")) for i, r in enumerate(outcome.results)]
+    blend = out / "results.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend.resolve()), copy=True)
     preview = None
     if not args.no_preview:
-        preview = str(render_preview.render(outcome.results, args.out / "preview.png"))
+        preview = str(render_preview.render(outcome.results, out / "preview.png"))
     summary = {"command": "generate", "count": args.count, "made": len(outcome.results),
-               "dropped": dict(outcome.dropped), "from_boxes": args.from_boxes or args.boxes is not None,
+               "dropped": dict(outcome.dropped), "from_boxes": from_boxes, "format": args.format,
                "seed": args.seed, "weights": chosen.weights or f"bundled:{chosen.model}",
-               "steps": chosen.steps, "mode": chosen.mode, "device": chosen.device,
-               "allow_pieces": chosen.allow_pieces,
-               "generate_seconds": round(seconds, 3), "files": files, "blend": str(blend), "preview": preview,
-               "results": [r.name for r in outcome.results]}
-    write_atomic(args.out / "summary.json", json.dumps(summary, indent=2) + "\n")  # last: marks a finished run
-    print(outcome.describe(f"recad generate -> {args.out}"))
+               "steps": chosen.steps, "sampler": chosen.sampler, "mode": chosen.mode, "device": chosen.device,
+               "allow_pieces": chosen.allow_pieces, "max_candidates": chosen.max_candidates,
+               "connect": chosen.connect, "generate_seconds": round(seconds, 3), "files": files,
+               "blend": str(blend), "preview": preview, "results": [r.name for r in outcome.results]}
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")  # last: marks a finished run
+    print(outcome.describe(f"recad generate -> {out}"))
     return summary
 
 
 def main(argv: list[str]) -> int:
     """The `recad` command's handler: an exit status, never a traceback for user errors (a
-    RECAD bug is logged with its traceback and is exit status 1 too)."""
-    try:
-        args = _parser().parse_args(argv)
-    except SystemExit as exc:  # --help or a usage error, already printed
-        return int(exc.code or 0)
+    RECAD bug is logged with its traceback and is exit status 1)."""
     missing = deps.missing()
-    if missing:
+    if missing:  # nothing below imports without them, the options included
         print(f"error: {deps.message(missing)}", file=sys.stderr)
         return 1
+    from ..recad_core.commands.shared import EXIT_USAGE
+
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, as `recad`'s), already printed
+        return int(exc.code or 0)
     try:
         generate(args)
     except (RecadError, OSError, RuntimeError) as exc:  # RuntimeError: what bpy raises for a bad .blend
         print(f"error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_USAGE
     except Exception as exc:  # the command's boundary: a RECAD bug, logged with its traceback
         log.exception("recad generate failed")
         print(f"error: RECAD internal error ({type(exc).__name__}: {exc}); the traceback is above", file=sys.stderr)

@@ -2,9 +2,9 @@
 (from noise or from box empties), complete, apply a sketch edit, interpolate, export.
 Each raises ValidationError / RecadFileError with a message for the user and changes the
 scene only once it has something valid to put there: every part that reaches the scene or a
-file passed `validity.check_part`, the one definition of a valid part, and the one-piece rule
-of `recad generate` (`pieces.PieceRule`: one piece unless allowed or a layout of separate
-groups; a layout's sketches fill their boxes)."""
+file passed the judge of `recad generate` (`judge.Judge`: a valid part by `validity.check_part`,
+one piece unless allowed or a layout of separate groups, a layout's sketches filling their
+boxes)."""
 
 from __future__ import annotations
 
@@ -13,17 +13,20 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 from mathutils import Matrix
 
+from ..recad_core import defaults
 from ..recad_core.part.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
-from ..recad_core.part.model import CADModel, Extrusion, Normalization
+from ..recad_core.part.model import CADModel, Normalization
 from ..recad_core.data.normalize import normalized_boxes
-from ..recad_core.options import Conditioning, Guidance, Mode, Sampling, parse_guidance
-from ..recad_core.geometry.pieces import PieceRule, Verdict
+from ..recad_core.generation.interpolation import interpolate_models
+from ..recad_core.geometry.formats import MESH_FORMATS
+from ..recad_core.options import Conditioning, Guidance, Mode, sampling_of
+from ..recad_core.generation.judge import Judge
 from ..recad_core.fileio import write_atomic
 from ..recad_core.geometry.validity import check_part
 from . import model_loader
@@ -32,15 +35,9 @@ from .images import face_size, image_raster, painted_sketch, resize, sketch_rast
 from .objects import add_result, remove_results, result_model, update_result
 from .preferences import Settings
 
-if TYPE_CHECKING:
-    from ..recad_core.generation.pipeline import Generated
-
 Progress = Callable[[float], None]
-#: Most models sampled per pipeline call (progress is reported between calls).
-CHUNK = 8
 #: Space between results laid out side by side, as a fraction of a result's extent.
 SPACING = 1.25
-EXPORT_FORMATS = ("stl", "obj", "glb")
 
 
 @dataclass
@@ -60,39 +57,27 @@ class Outcome:
         return text
 
 
-def sampling_of(settings: Settings, *, guidance: Guidance | None = None, batch_size: int = CHUNK) -> Sampling:
-    """The preferences' sampling options (as the pipeline takes them)."""
-    return Sampling(steps=settings.steps, mode=Mode(settings.mode), guidance=guidance, batch_size=batch_size,
-                    device=settings.device, allow_pieces=settings.allow_pieces)
-
-
-def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None,
+def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None, *,
                 conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None):
     """Up to `want` valid (model, manifold) pairs, model k the first accepted of its
-    candidates (seed, k, 0..max_candidates-1): unlike `recad generate`, which wants the
-    share of buildable outputs, an action draws again for any reason, so each slot is
-    filled when it can be."""
+    candidates (seed, k, 0..max_candidates-1), judged as `recad generate` judges them."""
     pipe = model_loader.pipeline(settings)
-    sampling = sampling_of(settings, guidance=guidance, batch_size=CHUNK)
-    rule = PieceRule.of(boxes=conditioning.boxes, allow_pieces=settings.allow_pieces)
-
-    def judge(_: int, generated: Generated) -> Verdict:
-        return rule.judge(generated.model, reason=generated.reason, redraw_invalid=True, solid=generated.solid)
-
+    sampling = sampling_of(settings, guidance=guidance)
+    judge = Judge.of(sampling, conditioning)
     found, dropped, drawn = [], Counter(), 0
-    for first in range(0, want, CHUNK):
-        for outcome in pipe.draw(list(range(first, min(first + CHUNK, want))), seed=seed, sampling=sampling,
-                                 conditioning=conditioning, judge=judge):
+    chunk = sampling.batch_size  # progress is reported between batches
+    for first in range(0, want, chunk):
+        for outcome in pipe.generate(count=min(chunk, want - first), start=first, seed=seed, sampling=sampling,
+                                     conditioning=conditioning, judge=judge):
             drawn += outcome.candidates
             dropped += outcome.dropped
-            if outcome.verdict.kept is not None:
-                model, checked = outcome.verdict.kept
-                found.append((model, checked.solid.manifold))
+            if outcome.verdict.accepted:
+                found.append((outcome.verdict.model, outcome.verdict.checked.solid.manifold))
         if progress:
-            progress(min(1.0, (first + CHUNK) / want))
+            progress(min(1.0, (first + chunk) / want))
     if not found:
         reasons = ", ".join(f"{n} {r}" for r, n in dropped.most_common()) or "none sampled"
-        why = f"; {rule.why}" if rule.why else ""
+        why = f"; {judge.rule.why}" if judge.rule.why else ""
         raise ValidationError(f"no valid model in {drawn} candidates ({reasons}{why}); try another seed")
     return found, dropped
 
@@ -101,9 +86,6 @@ def boxes_of(objs: list) -> tuple[list[ExtrusionBox], Normalization]:
     """Normalized boxes of the empties (in order) and the map back to world units."""
     if not objs:
         raise ValidationError("no RECAD boxes: add some with Add Extrusion Box")
-    if objs[0].recad.op != "UNION":
-        raise ValidationError(f"the first box in order ('{objs[0].name}') must be a union: "
-                              "there is nothing to subtract from yet")
     specs = []
     for obj in objs:
         lo, hi = world_bounds(obj)
@@ -119,16 +101,16 @@ def _placed(model: CADModel, scale: float, offset) -> CADModel:
     return dataclasses.replace(model, normalization=Normalization(scale, tuple(float(x) for x in offset)))
 
 
-def generate_random(context, settings: Settings, count: int, seed: int, guidance: str = "", extrusions: int = 0,
-                    size: float = 2.0, location=(0.0, 0.0, 0.0), replace: bool = True,
-                    progress: Progress | None = None) -> Outcome:
+def generate_random(context, settings: Settings, *, count: int, seed: int = defaults.SEED,
+                    guidance: Guidance | None = None, extrusions: int | None = None, size: float = 2.0,
+                    location=(0.0, 0.0, 0.0), replace: bool = True, progress: Progress | None = None) -> Outcome:
     """`count` models from noise in a grid at `location`, each `size` across (one piece
-    each unless the settings allow pieces)."""
+    each unless the settings allow pieces): of the kinds `guidance` gives, else of
+    `extrusions` extrusions, else as the training parts come."""
     if count < 1 or size <= 0:
         raise ValidationError("count must be at least 1 and size positive")
-    kinds = parse_guidance(guidance) if guidance.strip() else None
-    conditioning = Conditioning(extrusions=extrusions) if extrusions and kinds is None else Conditioning()
-    found, dropped = _candidates(settings, count, seed, progress, conditioning, kinds)
+    conditioning = Conditioning(extrusions=extrusions) if guidance is None else Conditioning()
+    found, dropped = _candidates(settings, count, seed, progress, conditioning=conditioning, guidance=guidance)
     replaced = remove_results(context.scene, "random") if replace else 0
     columns = math.ceil(math.sqrt(len(found)))
     step = size * SPACING
@@ -141,8 +123,8 @@ def generate_random(context, settings: Settings, count: int, seed: int, guidance
     return out
 
 
-def generate_from_boxes(context, settings: Settings, box_objects: list, count: int = 1, seed: int = 0,
-                        replace: bool = True, progress: Progress | None = None) -> Outcome:
+def generate_from_boxes(context, settings: Settings, box_objects: list, *, count: int = defaults.COUNT,
+                        seed: int = defaults.SEED, replace: bool = True, progress: Progress | None = None) -> Outcome:
     """Sketches for the box empties, each reaching all four sides of its box (and one piece
     when the union boxes hold together, unless the settings allow pieces); the first result fills the
     boxes, further variants stand beside them along +x."""
@@ -150,7 +132,8 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")
-    found, dropped = _candidates(settings, count, seed, progress, Conditioning(boxes=tuple(boxes), normalization=norm))
+    found, dropped = _candidates(settings, count, seed, progress,
+                                  conditioning=Conditioning(boxes=tuple(boxes), normalization=norm))
     replaced = remove_results(context.scene, "boxes") if replace else 0
     out = Outcome(dropped=dropped, replaced=replaced)
     for k, (model, manifold) in enumerate(found):
@@ -160,11 +143,12 @@ def generate_from_boxes(context, settings: Settings, box_objects: list, count: i
     return out
 
 
-def autocomplete(settings: Settings, result, seed: int = 0, progress: Progress | None = None) -> Outcome:
+def autocomplete(settings: Settings, result, *, seed: int = defaults.SEED,
+                 progress: Progress | None = None) -> Outcome:
     """Keep the result's extrusions and add more (RePaint-style completion), in place; the
     completed part is one piece unless the settings allow pieces."""
     model = result_model(result)
-    found, _ = _candidates(settings, 1, seed, progress, Conditioning(complete=model))
+    found, _ = _candidates(settings, 1, seed, progress, conditioning=Conditioning(complete=model))
     completed, manifold = found[0]
     update_result(result, completed, manifold)
     return Outcome(results=[result])
@@ -214,10 +198,8 @@ def apply_sketch_edit(extrusion_obj) -> CADModel:
     if extrusion_obj.recad.sketch is None:
         raise ValidationError(f"'{extrusion_obj.name}' has no sketch image")
     sketch, raster = painted_sketch(extrusion_obj.recad.sketch)
-    exts = list(model.extrusions)
-    exts[index] = Extrusion(exts[index].box, sketch)
     edited_before = set(model.provenance.get("edited", []))
-    edited = dataclasses.replace(model, extrusions=tuple(exts),
+    edited = dataclasses.replace(model.with_sketch(index, sketch),
                                  provenance={**model.provenance, "edited": sorted(edited_before | {index})})
     checked = check_part(edited)
     if not checked.valid:
@@ -229,51 +211,37 @@ def apply_sketch_edit(extrusion_obj) -> CADModel:
     return edited
 
 
-def interpolate(context, settings: Settings, a, b, extrusion_a: int = 0, extrusion_b: int = 0, steps: int = 5,
-                replace: bool = True) -> Outcome:
+def interpolate(context, settings: Settings, a, b, *, extrusion: tuple[int, int] = (0, 0),
+                frames: int = defaults.INTERPOLATE_FRAMES, replace: bool = True) -> Outcome:
     """Results beside A along its own +x (placed from A's world matrix, so they follow A
-    wherever it was moved): A with sketch I morphing into B's sketch J (latent line)."""
-    ma, mb = result_model(a), result_model(b)
-    if not 0 <= extrusion_a < len(ma) or not 0 <= extrusion_b < len(mb):
-        raise ValidationError(f"extrusion {extrusion_a} of '{a.name}' ({len(ma)} extrusions) or "
-                              f"{extrusion_b} of '{b.name}' ({len(mb)}) does not exist")
-    if steps < 2:
-        raise ValidationError("interpolation needs at least 2 steps")
-    sketches = model_loader.pipeline(settings).interpolate(ma.extrusions[extrusion_a].sketch,
-                                                           mb.extrusions[extrusion_b].sketch, steps,
-                                                           mode=Mode(settings.mode))
-    built, dropped = [], Counter()
-    for k, sketch in enumerate(sketches):
-        if sketch is None:
-            dropped["empty sketch"] += 1
-            continue
-        exts = list(ma.extrusions)
-        exts[extrusion_a] = Extrusion(exts[extrusion_a].box, sketch)
-        model = dataclasses.replace(ma, extrusions=tuple(exts), provenance={"source": "recad.interpolate",
-                                                                            "t": k / (steps - 1)})
-        checked = check_part(model)
-        if checked.valid:
-            built.append((k, model, checked.solid.manifold))
-        else:
-            dropped[checked.reason] += 1
+    wherever it was moved): the valid frames of A's sketch I morphing into B's sketch J
+    (`interpolation.interpolate_models`, in the settings' sketch mode)."""
+    made = interpolate_models(model_loader.pipeline(settings), result_model(a), result_model(b), frames=frames,
+                              extrusion=extrusion, mode=Mode(settings.mode), names=(f"'{a.name}'", f"'{b.name}'"))
+    built = [frame for frame in made if frame.buildable]
+    dropped = Counter("empty sketch" if frame.model is None else frame.checked.reason
+                      for frame in made if not frame.buildable)
     if not built:
         raise ValidationError(f"no interpolated sketch gives a valid solid ({dict(dropped)})")
     out = Outcome(dropped=dropped, replaced=remove_results(context.scene, "interpolate") if replace else 0)
     placed = a.matrix_world.copy()
-    for k, model, manifold in built:
-        frame = add_result(context.scene, model, manifold, "interpolate", f"RECAD Interpolation {k}")
-        frame.matrix_world = placed @ Matrix.Translation((2.0 * ma.normalization.scale * SPACING * (k + 1), 0.0, 0.0))
-        out.results.append(frame)
+    for frame in built:
+        shift = 2.0 * frame.model.normalization.scale * SPACING * (frame.index + 1)
+        made_result = add_result(context.scene, frame.model, frame.checked.solid.manifold, "interpolate",
+                                 f"RECAD Interpolation {frame.index}")
+        made_result.matrix_world = placed @ Matrix.Translation((shift, 0.0, 0.0))
+        out.results.append(made_result)
     return out
 
 
 def export_result(result, path: str | Path, fmt: str | None = None) -> Path:
     """Write the result's solid (rebuilt exactly from its model, placed by the object's world
-    matrix) as STL/OBJ/GLB; the file must read back as a closed manifold."""
+    matrix) as a mesh (`formats.MESH_FORMATS`; by default the suffix's); the file must read
+    back as a closed manifold."""
     path = Path(path)
     fmt = (fmt or path.suffix.lstrip(".")).lower()
-    if fmt not in EXPORT_FORMATS:
-        raise ValidationError(f"unknown export format {fmt!r}; choose {', '.join(EXPORT_FORMATS)}")
+    if fmt not in MESH_FORMATS:
+        raise ValidationError(f"unknown mesh format {fmt!r}; choose one of {', '.join(MESH_FORMATS)}")
     checked = check_part(result_model(result), fmt=fmt, denormalize=True,
                          transform=np.array(result.matrix_world, dtype=float))
     if not checked.valid:

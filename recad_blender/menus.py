@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import bpy
 
-#: What File > Export lists for recad.export (and with OCP installed, which adds STEP).
-EXPORT_TEXT = "RECAD Result (.stl/.obj/.glb)"
-EXPORT_TEXT_STEP = "RECAD Result (.stl/.obj/.glb/.step)"
+from ..recad_core.geometry.formats import Front, offered_by
+
+
+def export_text(step: bool) -> str:
+    """What File > Export lists for recad.export: the suffixes it writes (STEP only with OCP)."""
+    return f"RECAD Result ({'/'.join('.' + f.name for f in offered_by(Front.BLENDER_EXPORT, step=step))})"
 
 
 def add_entry(self, context) -> None:
@@ -17,7 +20,7 @@ def add_entry(self, context) -> None:
 def export_entry(self, context) -> None:
     from .step_export import step_available
 
-    self.layout.operator("recad.export", text=EXPORT_TEXT_STEP if step_available() else EXPORT_TEXT)
+    self.layout.operator("recad.export", text=export_text(step_available()))
 
 
 def register_add() -> None:

@@ -28,10 +28,16 @@ PAINT_RESOLUTION = 256
 #: CPU threads for the model: the few models an action samples gain little from more, and
 #: threads that compete with Blender's own slow down many times.
 THREADS = 1
+#: Models an action samples per pipeline call: progress is reported between calls.
+CHUNK = 8
 
 
 @dataclass(frozen=True)
 class Settings:
+    """The preferences as plain values, and the sampling options no preference holds (the
+    core's defaults, but an action's small batches); the batch command's options replace
+    any of them. Fields named as `options.Sampling`'s are what `options.sampling_of` reads."""
+
     model: str = defaults.MODEL
     device: str = defaults.DEVICE
     steps: int = defaults.STEPS
@@ -40,6 +46,10 @@ class Settings:
     paint_resolution: int = PAINT_RESOLUTION
     threads: int = THREADS
     allow_pieces: bool = defaults.ALLOW_PIECES
+    sampler: str = defaults.SAMPLER
+    batch_size: int = CHUNK
+    max_candidates: int = defaults.MAX_CANDIDATES
+    connect: float = defaults.CONNECT
 
 
 class RecadPreferences(bpy.types.AddonPreferences):

@@ -31,6 +31,8 @@ MODEL_REASON = ("it measures better than procedural against the held-out Fusion 
                 "(docs/results.md)")
 
 # --- output ----------------------------------------------------------------------------------
+#: Models a generate command makes (recad generate, the Blender batch command) unless --count says.
+COUNT = 1
 MESH_FORMAT = "stl"
 
 # --- recad interpolate -----------------------------------------------------------------------

@@ -8,13 +8,13 @@ before the pipeline loads.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 
 from . import defaults
 from .errors import ValidationError
 from .part.boxes import Direction, ExtrusionBox, Op
-from .part.model import CADModel, Normalization
+from .part.model import CADModel, Normalization, check_first_union
 from .part.recad_json import model_from_dict, model_to_dict
 
 #: The (direction, op) of each extrusion, e.g. ((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)).
@@ -70,6 +70,8 @@ def parse_guidance(text: str) -> Guidance:
 
 
 def _checked_guidance(items) -> Guidance:
+    """Guidance gives the kinds, not the order (the sampled unions come first), so it needs a
+    union somewhere for the part to have a first one."""
     guidance = tuple((Direction(d), Op(o)) for d, o in items)
     if not guidance:
         raise ValidationError("guidance is empty")
@@ -119,26 +121,29 @@ class Sampling:
             raise ValidationError(f"device must be a name like cpu or cuda, got {self.device!r}")
 
     def to_dict(self) -> dict:
-        return {"steps": self.steps, "sampler": self.sampler.value, "mode": self.mode.value,
-                "guidance": guidance_text(self.guidance) if self.guidance else None,
-                "batch_size": self.batch_size, "device": self.device, "allow_pieces": self.allow_pieces,
-                "max_candidates": self.max_candidates, "connect": self.connect}
+        """Every field as plain JSON (enums by value, guidance as `guidance_text`)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        return {**values, "sampler": self.sampler.value, "mode": self.mode.value,
+                "guidance": guidance_text(self.guidance) if self.guidance else None}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Sampling":
-        """The options `to_dict` wrote (keys it does not know are ignored, missing ones take
-        their defaults); bad values are a ValidationError."""
+        """The options `to_dict` wrote (keys that are not fields are ignored, missing fields
+        take their defaults); bad values are a ValidationError."""
         if not isinstance(data, dict):
             raise ValidationError(f"sampling options must be an object, got {type(data).__name__}")
-        guidance = data.get("guidance")
+        values = {f.name: data[f.name] for f in fields(cls) if f.name in data}
+        guidance = values.get("guidance")
         if guidance is not None and not isinstance(guidance, str):
             raise ValidationError(f"guidance must be text like z:union,x:subtract, got {guidance!r}")
-        return cls(steps=data.get("steps", defaults.STEPS), sampler=data.get("sampler", defaults.SAMPLER),
-                   mode=data.get("mode", defaults.MODE), guidance=parse_guidance(guidance) if guidance else None,
-                   batch_size=data.get("batch_size", defaults.BATCH_SIZE), device=data.get("device", defaults.DEVICE),
-                   allow_pieces=data.get("allow_pieces", defaults.ALLOW_PIECES),
-                   max_candidates=data.get("max_candidates", defaults.MAX_CANDIDATES),
-                   connect=data.get("connect", defaults.CONNECT))
+        return cls(**{**values, "guidance": parse_guidance(guidance) if guidance else None})
+
+
+def sampling_of(source: object, **given) -> Sampling:
+    """The Sampling of the fields `source` holds as attributes (parsed command-line options,
+    the Blender settings); fields it lacks take their defaults, `given` overrides."""
+    held = {f.name: getattr(source, f.name) for f in fields(Sampling) if hasattr(source, f.name)}
+    return Sampling(**{**held, **given})
 
 
 @dataclass(frozen=True)
@@ -160,12 +165,9 @@ class Conditioning:
                                   f"not {' and '.join(given)}")
         if self.boxes is not None:
             boxes = tuple(self.boxes)
-            if not boxes:
-                raise ValidationError("no boxes given")
             if not all(isinstance(b, ExtrusionBox) for b in boxes):
                 raise ValidationError("boxes must be ExtrusionBox values")
-            if boxes[0].op is not Op.UNION:
-                raise ValidationError("the first box must be a union: there is nothing to subtract from yet")
+            check_first_union([b.op for b in boxes], "box")
             object.__setattr__(self, "boxes", boxes)
         if self.extrusions is not None:
             _positive(self.extrusions, "the number of extrusions")

@@ -4,6 +4,8 @@ handler itself, and `python -m recad_blender` the way a server would."""
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import json
 import os
 import subprocess
@@ -11,6 +13,7 @@ import sys
 
 import numpy as np
 import trimesh
+from recad_core import defaults
 from bpy_session import (PKG, ROOT, USER, add_table, blender, bpy, clear_scene, extension_zip, installed,  # noqa: F401
                          package, results)
 
@@ -61,17 +64,53 @@ def test_a_json_box_layout_becomes_box_empties_and_fills_them(blender, tmp_path)
     assert sorted(p.name for p in blend_only.iterdir()) == ["results.blend", "summary.json"]
     bad = tmp_path / "bad.json"
     bad.write_text('[{"min": [0, 0, 0], "max": [1, 1, 1], "direction": "w", "op": "union"}]')
-    assert package().cli_main(["generate", "--boxes", str(bad), "--out", str(out)]) == 1
+    assert package().cli_main(["generate", "--boxes", str(bad), "--out", str(out)]) == 2  # a user error, as in recad
 
 
-def test_bad_arguments_are_an_exit_status_and_a_message(blender, tmp_path, capsys):
+def test_user_errors_are_exit_status_2_and_a_message_as_in_recad(blender, tmp_path, capsys):
     main = package().cli_main
     assert main(["generate", "--count", "2"]) == 2  # no --out
-    assert main(["generate", "--out", str(tmp_path), "--blend", str(tmp_path / "none.blend")]) == 1
+    assert main(["generate", "--out", str(tmp_path), "--guidance", "z:subtract"]) == 2
+    assert "needs at least one union" in capsys.readouterr().err
+    assert main(["generate", "--out", str(tmp_path), "--from-boxes", "--extrusions", "2"]) == 2
+    assert "not allowed with argument" in capsys.readouterr().err
+    assert main(["generate", "--out", str(tmp_path), "--blend", str(tmp_path / "none.blend")]) == 2
     assert "no such .blend" in capsys.readouterr().err
-    assert main(["generate", "--from-boxes", "--out", str(tmp_path)]) == 1
+    assert main(["generate", "--from-boxes", "--out", str(tmp_path)]) == 2
     assert "no RECAD boxes" in capsys.readouterr().err
     assert not (tmp_path / "summary.json").exists()
+
+
+def test_the_options_are_recad_generates_with_its_defaults_but_the_preferences_own(blender):
+    """Same names and defaults as `recad generate`, except the options the preferences hold
+    (None here: the preferences fill them in) and the formats the table gives the batch command."""
+    from recad_core.cli import build_parser
+    from recad_core.geometry.formats import Front, names
+
+    command = importlib.import_module(f"{PKG}.recad_blender.command")
+    argv = ["generate", "--out", "x"]
+    batch, core = vars(command._parser().parse_args(argv)), vars(build_parser().parse_args(argv))
+    shared = batch.keys() & core.keys()
+    assert shared >= {"count", "seed", "out", "format", "steps", "sampler", "mode", "batch_size", "allow_pieces",
+                      "max_candidates", "connect", "guidance", "boxes", "extrusions", "model", "weights", "device"}
+    assert {k: batch[k] for k in shared if k not in command.PREFERRED} == \
+        {k: core[k] for k in shared if k not in command.PREFERRED}
+    assert all(batch[k] is None for k in command.PREFERRED)
+    for fmt in ("stl", "blend"):
+        assert command._parser().parse_args([*argv, "--format", fmt]).format == fmt
+    assert names(Front.BLENDER_BATCH) == ("stl", "obj", "glb", "blend")
+
+
+def test_the_options_given_replace_the_preferences(blender):
+    command = importlib.import_module(f"{PKG}.recad_blender.command")
+    preferences = importlib.import_module(f"{PKG}.recad_blender.preferences")
+    prefs = preferences.Settings(model="procedural", weights="/some/folder", steps=25, allow_pieces=True)
+    kept = command.settings_of(command._parser().parse_args(["generate", "--out", "x"]), prefs)
+    assert kept == dataclasses.replace(prefs, batch_size=defaults.BATCH_SIZE)  # recad generate's, not an action's
+    given = command._parser().parse_args(["generate", "--out", "x", "--steps", "3", "--model", "fusion360",
+                                          "--connect", "0"])
+    assert command.settings_of(given, prefs) == dataclasses.replace(prefs, steps=3, model="fusion360", weights="",
+                                                                    connect=0.0, batch_size=defaults.BATCH_SIZE)
 
 
 def test_a_bundled_model_named_on_the_command_line_is_the_one_used(blender, tmp_path, capsys):

@@ -23,7 +23,7 @@ def test_the_box_is_in_the_add_menu_and_the_export_in_file_export(blender):
     assert menu_entries(bpy.types.VIEW3D_MT_add) == [("operator", "recad.add_extrusion_box")]
     assert menu_entries(bpy.types.TOPBAR_MT_file_export) == [("operator", "recad.export")]
     menus = importlib.import_module(f"{PKG}.recad_blender.menus")
-    assert menus.EXPORT_TEXT == "RECAD Result (.stl/.obj/.glb)"
+    assert menus.export_text(step=False) == "RECAD Result (.stl/.obj/.glb)"
     bpy.ops.preferences.addon_disable(module=PKG)
     try:
         assert not menu_entries(bpy.types.VIEW3D_MT_add) and not menu_entries(bpy.types.TOPBAR_MT_file_export)

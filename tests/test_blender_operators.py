@@ -245,8 +245,9 @@ def test_generated_parts_are_one_piece_unless_pieces_are_allowed(blender):
     generation, prefs = _installed("recad_blender.generation"), _installed("recad_blender.preferences")
     pieces = _installed("recad_core.geometry.pieces")
     settings = prefs.settings(bpy.context)
-    ruled = generation.generate_random(bpy.context, settings, 6, seed=3)
+    ruled = generation.generate_random(bpy.context, settings, count=6, seed=3)
     assert ruled.results and all(pieces.one_piece(m) for m in _models(ruled))
-    allowed = generation.generate_random(bpy.context, dataclasses.replace(settings, allow_pieces=True), 6, seed=3)
+    allowed = generation.generate_random(bpy.context, dataclasses.replace(settings, allow_pieces=True), count=6,
+                                         seed=3)
     assert pieces.PIECES not in allowed.dropped
     assert all(pieces.fills_face(e.sketch) for m in _models(allowed) for e in m.extrusions)  # fitted boxes

@@ -18,7 +18,10 @@ import trimesh
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization, Sketch
 from recad_core.cli import build_parser, main
 from recad_core.part.curves import Circle, Line, Loop, Profile
-from recad_core.geometry.mesh_export import FORMATS
+from recad_core.geometry.brep import ocp_problem
+from recad_core.commands.shared import UsageError
+from recad_core.geometry.formats import TABLE, Front, offered_by
+from recad_core.geometry.step import read_step
 from recad_core.part.recad_json import load, save
 from recad_core.geometry.validity import read_back
 
@@ -77,12 +80,27 @@ def test_mesh_dataset_writes_meshes_and_summary(capsys, dataset: Path, tmp_path:
     assert all(f["detail"] for f in summary["failures"])
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
-def test_mesh_one_file_in_every_format(capsys, tmp_path: Path, fmt: str) -> None:
+def test_mesh_and_generate_take_the_formats_the_table_offers_them() -> None:
+    parser = build_parser()
+    for command, front, given in (("mesh", Front.MESH, ["in.recad.json"]), ("generate", Front.GENERATE, [])):
+        for fmt in TABLE:
+            argv = [command, *given, "--out", "x", "--format", fmt.name]
+            if front in fmt.fronts:
+                assert parser.parse_args(argv).format == fmt.name
+            else:
+                with pytest.raises(UsageError, match="invalid choice"):
+                    parser.parse_args(argv)
+
+
+@pytest.mark.parametrize("fmt", offered_by(Front.MESH), ids=lambda f: f.name)
+def test_mesh_writes_one_file_in_every_format_it_offers(capsys, tmp_path: Path, fmt) -> None:
+    if fmt.needs_step and ocp_problem():
+        pytest.skip(ocp_problem())
     src = save(model((CUBE, disc_sketch()), model_id="part"), tmp_path / "part.recad.json")
-    rc, _, stderr = run(capsys, "mesh", src, "--out", tmp_path / "out", "--format", fmt)
+    rc, _, stderr = run(capsys, "mesh", src, "--out", tmp_path / "out", "--format", fmt.name)
     assert rc == 0 and stderr == ""  # no progress bar for a single file
-    assert read_back((tmp_path / "out" / f"part.{fmt}").read_bytes(), fmt)[1] is None
+    data = (tmp_path / "out" / f"part.{fmt.name}").read_bytes()
+    assert read_back(data, fmt.name)[1] is None if fmt.mesh else read_step(data) is not None
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["valid"] == 1
 
 

@@ -1,5 +1,5 @@
-"""Mesh export through trimesh: every format, source units, atomic writes. What makes an
-export valid is tested in test_validity.py."""
+"""Mesh export through trimesh: every mesh format of the format table, in source units. What
+makes an export valid is tested in test_validity.py."""
 
 import io
 
@@ -8,7 +8,8 @@ import pytest
 import trimesh
 
 from recad_core.part.curves import Profile
-from recad_core.geometry.mesh_export import FORMATS, export_mesh, mesh_bytes, to_trimesh
+from recad_core.geometry.formats import MESH_FORMATS, TABLE
+from recad_core.geometry.mesh_export import encode_mesh, to_trimesh
 from recad_core.part.model import Normalization
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import build_solid
@@ -29,13 +30,26 @@ def solid():
     return s.manifold
 
 
-def test_formats():
-    assert set(FORMATS) == {"stl", "obj", "ply", "glb", "3mf"}
+def test_only_the_tables_meshes_go_to_trimesh_each_named_as_the_suffix_it_is_read_by(solid, tmp_path):
+    """A mesh format's name is its files' suffix, and trimesh (as other tools) reads such a file
+    by the suffix alone as the same solid; the table's other formats (STEP, json, blend) are
+    written elsewhere, so encode_mesh refuses them."""
+    mesh = to_trimesh(solid)
+    for fmt in TABLE:
+        if not fmt.mesh:
+            with pytest.raises(ValueError, match=f"unknown mesh format '{fmt.name}'"):
+                encode_mesh(mesh, fmt.name)
+            continue
+        path = tmp_path / f"part.{fmt.name}"
+        path.write_bytes(encode_mesh(mesh, fmt.name))
+        back = trimesh.load(str(path), force="mesh")
+        back.merge_vertices()
+        assert back.is_watertight and back.volume == pytest.approx(solid.volume(), rel=1e-5), fmt.name
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("fmt", MESH_FORMATS)
 def test_every_format_reads_back_as_a_closed_manifold(solid, fmt):
-    data = mesh_bytes(solid, fmt)
+    data = encode_mesh(to_trimesh(solid), fmt)
     assert isinstance(data, bytes) and data
     assert read_back(data, fmt)[1] is None
     back = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
@@ -44,10 +58,10 @@ def test_every_format_reads_back_as_a_closed_manifold(solid, fmt):
     assert back.volume == pytest.approx(solid.volume(), rel=1e-5)
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("fmt", MESH_FORMATS)
 def test_normalization_puts_the_mesh_in_source_units(solid, fmt):
     norm = Normalization(25.0, (100.0, -50.0, 10.0))
-    data = mesh_bytes(solid, fmt, norm)
+    data = encode_mesh(to_trimesh(solid, norm), fmt)
     assert read_back(data, fmt)[1] is None
     back = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
     lo, hi = np.asarray(solid.bounding_box()[:3]), np.asarray(solid.bounding_box()[3:])
@@ -61,16 +75,7 @@ def test_to_trimesh_keeps_the_solid(solid):
     assert mesh.euler_number == 2 - 2 * solid.genus()
 
 
-def test_unknown_format_raises(solid):
-    with pytest.raises(ValueError, match="unknown mesh format 'step'"):
-        mesh_bytes(solid, "step")
+def test_unknown_format_raises_naming_the_choices(solid):
+    with pytest.raises(ValueError, match="unknown mesh format 'dxf'; choose one of stl, obj"):
+        encode_mesh(to_trimesh(solid), "dxf")
 
-
-def test_export_mesh_by_suffix_atomically(solid, tmp_path):
-    for fmt in FORMATS:
-        path = export_mesh(solid, tmp_path / "out" / f"part.{fmt.upper()}")
-        assert read_back(path.read_bytes(), fmt)[1] is None
-    explicit = export_mesh(solid, tmp_path / "out" / "named.bin", fmt="ply")
-    assert read_back(explicit.read_bytes(), "ply")[1] is None
-    names = sorted(p.name for p in (tmp_path / "out").iterdir())
-    assert names == sorted([f"part.{f.upper()}" for f in FORMATS] + ["named.bin"])  # no temp files

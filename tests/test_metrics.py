@@ -1,57 +1,20 @@
-"""Generation metrics against brute-force NumPy definitions and known cases."""
+"""Generation metrics against their definitions and known cases (COV and MMD: the search in
+test_evaluate.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 import trimesh
 
-from recad_core.evaluation.metrics import (chamfer_matrix, coverage_and_mmd, jsd, normalize_cloud, occupancy,
-                                sample_surface, unique_and_novel)
+from recad_core.evaluation.metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and_novel
 from recad_core.data.synth.generate import synth_model
 
 
-def _chamfer_numpy(a: np.ndarray, b: np.ndarray) -> float:
-    d = ((a[:, None, :] - b[None, :, :]) ** 2).sum(-1)
-    return d.min(axis=1).mean() + d.min(axis=0).mean()
-
-
-@pytest.fixture
-def clouds() -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(0)
-    return rng.normal(size=(5, 64, 3)).astype(np.float32), rng.normal(size=(4, 64, 3)).astype(np.float32)
-
-
-def test_chamfer_matrix_matches_brute_force_numpy(clouds):
-    a, b = clouds
-    got = chamfer_matrix(torch.as_tensor(a), torch.as_tensor(b), chunk=2).numpy()
-    want = np.array([[_chamfer_numpy(x, y) for y in b] for x in a])
-    np.testing.assert_allclose(got, want, rtol=1e-4)
-
-
-def test_chamfer_is_invariant_to_point_order(clouds):
-    a, b = clouds
-    shuffled = np.stack([x[np.random.default_rng(i).permutation(len(x))] for i, x in enumerate(a)])
-    np.testing.assert_allclose(chamfer_matrix(torch.as_tensor(a), torch.as_tensor(b)),
-                               chamfer_matrix(torch.as_tensor(shuffled), torch.as_tensor(b)), rtol=1e-5)
-
-
-def test_identical_sets_give_full_coverage_zero_mmd_and_zero_jsd(clouds):
-    a, _ = clouds
-    t = torch.as_tensor(a)
-    cov, mmd = coverage_and_mmd(chamfer_matrix(t, t))
-    assert cov == 1.0 and mmd == pytest.approx(0.0, abs=1e-6)
-    norm = np.stack([normalize_cloud(x) for x in a])
+def test_a_set_against_itself_has_zero_jsd():
+    clouds = np.random.default_rng(0).normal(size=(5, 64, 3)).astype(np.float32)
+    norm = np.stack([normalize_cloud(x) for x in clouds])
     assert jsd(occupancy(norm), occupancy(norm)) == pytest.approx(0.0, abs=1e-12)
-
-
-def test_coverage_counts_references_matched_by_some_generated_cloud():
-    # generated 0 and 1 both match reference 0; nothing matches reference 1 or 2
-    d = torch.tensor([[0.1, 5.0, 6.0], [0.2, 4.0, 7.0]])
-    cov, mmd = coverage_and_mmd(d)
-    assert cov == pytest.approx(1 / 3)
-    assert mmd == pytest.approx((0.1 + 4.0 + 6.0) / 3)
 
 
 def test_jsd_is_in_bits_so_disjoint_distributions_give_one():

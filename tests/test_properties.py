@@ -248,7 +248,7 @@ def check_solid(model, solid):
     assert (bb[:3] >= -1 - 1e-6).all() and (bb[3:] <= 1 + 1e-6).all()
     # only union boxes add material (their corners moved onto the grid: half a step, after
     # Clipper's rounding of 1e-8)
-    unions = [b for b in model.boxes if b.op.value == "union"]
+    unions = [e.box for e in model.extrusions if e.box.op.value == "union"]
     assert (bb[:3] >= np.min([b.min for b in unions], axis=0) - GRID).all()
     assert (bb[3:] <= np.max([b.max for b in unions], axis=0) + GRID).all()
 
@@ -270,7 +270,7 @@ def test_single_extrusion_of_any_raster(numbers, direction, raster, source):
         assert checked.mesh.is_watertight and checked.mesh.is_winding_consistent
         # a single prism: its volume is the section's area times the height, at most the
         # box's once its corners are on the grid
-        b = model.boxes[0]
+        b = model.extrusions[0].box
         assert solid.volume <= float(np.prod(b.size + 2 * GRID))
 
 

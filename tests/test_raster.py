@@ -97,11 +97,10 @@ def test_raster_text_that_inflates_far_past_its_shape_is_refused_without_unpacki
 
 # --- pixel convention --------------------------------------------------------------------
 
-def test_unit_pixel_round_trip_and_orientation():
+def test_unit_to_pixel_puts_u0_v1_at_the_top_left_corner():
     pts = np.array([[0.0, 1.0], [1.0, 0.0], [0.25, 0.75]])
     px = rasters.unit_to_pixel(pts, 32)
-    np.testing.assert_allclose(px, [[0, 0], [32, 32], [8, 8]])  # (u=0, v=1) is the top-left corner
-    np.testing.assert_allclose(rasters.pixel_to_unit(px, 32), pts)
+    np.testing.assert_allclose(px, [[0, 0], [32, 32], [8, 8]])  # x right, y down, pixel edges at integers
 
 
 def test_rasterize_known_rectangle_exact_pixels():

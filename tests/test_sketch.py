@@ -7,7 +7,9 @@ import pytest
 
 from recad_core.part import raster as rasters
 from recad_core.part.curves import Circle, Loop, Profile
+from recad_core.data.normalize import SourceExtrusion, normalized_boxes, normalized_model
 from recad_core.errors import ValidationError
+from recad_core.options import Conditioning
 from recad_core.part.model import CADModel, Normalization
 from recad_core.part.sketch import FRAME_TOLERANCE, MODEL_RESOLUTION, Sketch
 
@@ -185,12 +187,47 @@ def test_first_extrusion_must_be_a_union():
     with pytest.raises(ValidationError, match="first extrusion must be a union"):
         model_of((box(op="subtract"), full_sketch()))
     m = model_of((box(), full_sketch()), (box(op="subtract"), full_sketch()))
-    assert len(m) == 2 and [b.op.value for b in m.boxes] == ["union", "subtract"]
+    assert len(m) == 2 and [e.box.op.value for e in m.extrusions] == ["union", "subtract"]
+
+
+def test_every_ordered_list_of_extrusions_or_boxes_follows_the_same_first_union_rule():
+    """A model, its source-unit extrusions, a user's box layout and box conditioning: a cut
+    first is refused with the same words, a union first is taken (a cut may still come
+    before a later union)."""
+    cut, union = box((-1, -1, -1), (1, 1, 0), op="subtract"), box((-1, -1, -1), (1, 1, 1))
+    square = Profile(rect_loop(0.0, 0.0, 2.0, 2.0))
+
+    def ordered(boxes):
+        return {"model": lambda: model_of(*((b, full_sketch()) for b in boxes)),
+                "source extrusions": lambda: normalized_model([SourceExtrusion(b.direction, b.op, (square,), (0.0, 1.0))
+                                                               for b in boxes]),
+                "box layout": lambda: normalized_boxes([b.to_dict() for b in boxes]),
+                "box conditioning": lambda: Conditioning(boxes=tuple(boxes))}
+
+    for make in ordered([cut, union, union]).values():
+        with pytest.raises(ValidationError, match="must be a union: there is no material to subtract from yet"):
+            make()
+    for what, make in ordered([union, cut, union]).items():
+        assert make() is not None, what
 
 
 def test_model_needs_extrusions():
     with pytest.raises(ValidationError, match="at least one extrusion"):
         CADModel(())
+
+
+def test_with_sketch_replaces_one_sketch_on_the_same_box_and_keeps_the_rest():
+    first, second, new = full_sketch(), Sketch(blob()), Sketch(blob()[::-1])
+    m = model_of((box(), first), (box((-0.5, -0.5, -1), (0.5, 0.5, 1), op="subtract"), second),
+                 normalization=Normalization(2.0), provenance={"source": "test"}, id="m")
+    edited = m.with_sketch(1, new)
+    assert edited.extrusions[1].sketch is new and edited.extrusions[1].box == m.extrusions[1].box
+    assert edited.extrusions[0] is m.extrusions[0]
+    assert (edited.normalization, edited.provenance, edited.id) == (m.normalization, m.provenance, m.id)
+    assert m.extrusions[1].sketch is second  # a new model: the old one is unchanged
+    for index in (2, -1):
+        with pytest.raises(ValidationError, match=f"extrusion {index} does not exist"):
+            m.with_sketch(index, new)
 
 
 def test_model_items_must_be_extrusions():

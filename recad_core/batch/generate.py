@@ -43,13 +43,12 @@ from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..generation.judge import Judge, invalid_candidates
 from ..generation.pipeline import STAGES, Drawn, RecadPipeline
-from ..geometry.mesh_export import EXPORT_FORMATS
+from ..geometry.formats import JSON_ONLY, Front, names
 from ..options import Conditioning, Sampling
 from ..part.recad_json import SUFFIX, read_json, save
 
 #: `recad generate --format`: a mesh format, or "json" for the *.recad.json files alone.
-JSON_ONLY = "json"
-OUTPUT_FORMATS = (*EXPORT_FORMATS, JSON_ONLY)
+OUTPUT_FORMATS = names(Front.GENERATE)
 PROGRESS_FILE, SUMMARY_FILE = ".progress.json", "summary.json"
 #: Recorded with the options but free to differ on resume (float rounding aside, the same
 #: options make the same models on any device).

@@ -18,9 +18,9 @@ from .shared import (
     load_pipeline,
     output_dir,
     positive_int,
-    sampling_of,
     write_json,
 )
+from ..options import sampling_of
 
 
 def _named_dir(text: str) -> tuple[str, str]:

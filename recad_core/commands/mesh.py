@@ -6,17 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..geometry.mesh_export import EXPORT_FORMATS
+from ..geometry.formats import Front
 from ..geometry.solid import LoopSource
-from .shared import model_paths, output_dir
+from .shared import add_format_option, model_paths, output_dir
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("mesh", help="build models and write mesh (or STEP) files")
     p.add_argument("input", metavar="INPUT", help="a *.recad.json file or a dataset directory")
     p.add_argument("--out", required=True, metavar="DIR", help="where <id>.<format> and summary.json go")
-    p.add_argument("--format", required=True, choices=EXPORT_FORMATS,
-                   help="a mesh format, or step (B-rep with true arcs; needs pip install 'recad[step]')")
+    add_format_option(p, Front.MESH, required=True)
     p.add_argument("--denormalize", action="store_true",
                    help="write in source units (the model's normalization) instead of [-1, 1]")
     p.add_argument("--source", choices=[s.value for s in LoopSource], default=LoopSource.AUTO.value,

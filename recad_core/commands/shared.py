@@ -1,5 +1,6 @@
-"""What several `recad` commands share: the user-error type, argparse value types, the
-model and sampling options with the values they build, and writing a --json result.
+"""What several command lines share (`recad`'s commands, and the Blender batch command): the
+user-error type, argparse value types, the model, sampling and format options, and writing a
+--json result.
 
 Everything here stays light (no torch): it runs while the parser is built."""
 
@@ -7,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Collection
+from dataclasses import dataclass
 from pathlib import Path
 
 from .. import defaults
@@ -15,8 +18,10 @@ from ..data.splits import check_fractions
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..generation import bundled
+from ..geometry.brep import INSTALL_HINT
+from ..geometry.formats import Front, offered_by
 from ..hardware import DEVICES
-from ..options import Mode, Sampler, Sampling
+from ..options import Mode, Sampler
 from ..part.recad_json import SUFFIX
 
 #: The exit code of a user error (and of argparse's own).
@@ -70,53 +75,85 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="OUT", help="also write the result as JSON here")
 
 
+def add_format_option(p: argparse.ArgumentParser, front: Front, *, required: bool = False) -> None:
+    """--format: the formats `front` offers (`formats.TABLE`), by default defaults.MESH_FORMAT."""
+    offered = offered_by(front)
+    kinds = [f"{'/'.join(f.name for f in offered if f.mesh)}: a closed mesh"]
+    kinds += [f"{f.name}: {f.description}" + (f" (needs {INSTALL_HINT})" if f.needs_step else "")
+              for f in offered if not f.mesh]
+    p.add_argument("--format", required=required, choices=[f.name for f in offered],
+                   default=None if required else defaults.MESH_FORMAT,
+                   help="; ".join(kinds + ([] if required else [f"default {defaults.MESH_FORMAT}"])))
+
+
 # --- the learned pipeline ----------------------------------------------------------------
 
-def model_help() -> str:
+@dataclass(frozen=True)
+class DefaultsFrom:
+    """Options whose defaults a front end supplies itself (the Blender batch command: its
+    preferences): they default to None, for the caller to fill in, and their help says
+    `source` where the core's default would stand."""
+
+    names: Collection[str] = ()
+    source: str = ""
+
+    def default(self, dest: str, value: object) -> object:
+        return None if dest in self.names else value
+
+    def shown(self, dest: str, value: object) -> str:
+        """How --help shows the default of `dest`: " (value)", " (default: source)", or
+        nothing for a flag that is off unless given."""
+        if dest in self.names:
+            return f" (default: {self.source})"
+        if isinstance(value, bool):
+            return ""
+        return f" ({value:g})" if isinstance(value, float) else f" ({value})"
+
+
+CORE_DEFAULTS = DefaultsFrom()
+
+
+def model_help(elsewhere: DefaultsFrom = CORE_DEFAULTS) -> str:
     """--model's help: the names, the default and why, and each model's terms of use."""
     text = f"a bundled model, {' or '.join(bundled.NAMES)}. {bundled.choosing_help()} `recad models` lists them"
+    if "model" in elsewhere.names:
+        text += f"; without it or --weights, {elsewhere.source} choose"
     return text.replace("%", "%%")  # argparse formats help with %
 
 
-def add_model_options(p: argparse.ArgumentParser) -> None:
+def add_model_options(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
     """--model NAME or --weights DIR (one of them), and --device."""
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--model", choices=bundled.NAMES, metavar="NAME", help=model_help())
+    which.add_argument("--model", choices=bundled.NAMES, metavar="NAME", help=model_help(elsewhere))
     which.add_argument("--weights", metavar="DIR", help="any saved pipeline folder instead of a bundled model")
-    p.add_argument("--device", choices=DEVICES, default=defaults.DEVICE,
-                   help=f"where the networks run ({defaults.DEVICE})")
+    p.add_argument("--device", choices=DEVICES, default=elsewhere.default("device", defaults.DEVICE),
+                   help=f"where the networks run{elsewhere.shown('device', defaults.DEVICE)}")
 
 
-def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "") -> None:
-    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates and --connect; `prefix`
-    starts their help (e.g. "--generate: ")."""
-    p.add_argument("--steps", type=positive_int, default=defaults.STEPS, metavar="K",
-                   help=f"{prefix}sampling steps ({defaults.STEPS})")
-    p.add_argument("--sampler", choices=[s.value for s in Sampler], default=defaults.SAMPLER,
-                   help=f"{prefix}the diffusers scheduler that samples ({defaults.SAMPLER})")
-    p.add_argument("--mode", choices=[m.value for m in Mode], default=defaults.MODE,
-                   help=f"{prefix}sketches from the nearest training sketch's curves, or the decoded raster's "
-                        f"contours ({defaults.MODE})")
-    p.add_argument("--batch-size", type=positive_int, default=defaults.BATCH_SIZE, metavar="B",
-                   help=f"{prefix}models per batch ({defaults.BATCH_SIZE})")
-    p.add_argument("--allow-pieces", action="store_true", default=defaults.ALLOW_PIECES,
-                   help=f"{prefix}keep parts that fall into several pieces (by default such a candidate is "
-                        f"dropped and another drawn, except for a box layout of separate groups)")
-    p.add_argument("--max-candidates", type=positive_int, default=defaults.MAX_CANDIDATES, metavar="K",
-                   help=f"{prefix}candidates drawn per model before it counts as invalid ({defaults.MAX_CANDIDATES})")
-    p.add_argument("--connect", type=float, default=defaults.CONNECT, metavar="S",
-                   help=f"{prefix}how far each box sampling step pulls union boxes that do not touch towards "
-                        f"each other, 0 to 1; above 0, a part still in pieces also takes other near training "
-                        f"sketches that join it (in contour mode, their latents decoded); 0 turns both off "
-                        f"({defaults.CONNECT:g})")
+def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
+                         elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
+    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates and --connect,
+    each named as the `options.Sampling` field it sets (`options.sampling_of` reads them);
+    `prefix` starts their help (e.g. "--generate: ")."""
 
+    def option(flag: str, value: object, help: str, **kwargs) -> None:
+        dest = flag[2:].replace("-", "_")
+        p.add_argument(flag, default=elsewhere.default(dest, value),
+                       help=f"{prefix}{help}{elsewhere.shown(dest, value)}", **kwargs)
 
-def sampling_of(args: argparse.Namespace, **given) -> Sampling:
-    """The Sampling the parsed options describe (`given` overrides or adds fields, e.g. guidance)."""
-    fields = {"steps": args.steps, "sampler": args.sampler, "mode": args.mode, "batch_size": args.batch_size,
-              "device": args.device, "allow_pieces": args.allow_pieces, "max_candidates": args.max_candidates,
-              "connect": args.connect}
-    return Sampling(**{**fields, **given})
+    option("--steps", defaults.STEPS, "sampling steps", type=positive_int, metavar="K")
+    option("--sampler", defaults.SAMPLER, "the diffusers scheduler that samples", choices=[s.value for s in Sampler])
+    option("--mode", defaults.MODE, "sketches from the nearest training sketch's curves, or the decoded raster's "
+                                     "contours", choices=[m.value for m in Mode])
+    option("--batch-size", defaults.BATCH_SIZE, "models per batch", type=positive_int, metavar="B")
+    option("--allow-pieces", defaults.ALLOW_PIECES, "keep parts that fall into several pieces (by default such a "
+           "candidate is dropped and another drawn, except for a box layout of separate groups)",
+           action="store_true")
+    option("--max-candidates", defaults.MAX_CANDIDATES, "candidates drawn per model before it counts as invalid",
+           type=positive_int, metavar="K")
+    option("--connect", defaults.CONNECT, "how far each box sampling step pulls union boxes that do not touch "
+           "towards each other, 0 to 1; above 0, a part still in pieces also takes other near training sketches "
+           "that join it (in contour mode, their latents decoded); 0 turns both off", type=float, metavar="S")
 
 
 def check_device(device: str) -> None:

@@ -20,7 +20,7 @@ from ..fields import finite_floats
 from ..geometry.contours import polygon_profiles
 from ..part.boxes import Direction, ExtrusionBox, Op
 from ..part.curves import Profile, profiles_bounds
-from ..part.model import CADModel, Extrusion, Normalization
+from ..part.model import CADModel, Extrusion, Normalization, check_first_union
 from ..part.sketch import Sketch
 
 #: Rounding slack when checking normalized boxes against [-1, 1].
@@ -89,10 +89,7 @@ def normalized_model(extrusions: list[SourceExtrusion], provenance: dict | None 
                      model_id: str = "") -> CADModel:
     """The CADModel of source-unit extrusions; ValidationError for degenerate ones.
     Cuts left with nothing inside the cube are dropped and counted in the provenance."""
-    if not extrusions:
-        raise ValidationError("a model needs at least one extrusion")
-    if extrusions[0].op is not Op.UNION:
-        raise ValidationError("the first extrusion must be a union")
+    check_first_union([e.op for e in extrusions], "extrusion")
     bounds = [e.bounds() for e in extrusions if e.op is Op.UNION]
     norm = Normalization.fitting(np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0))
     kept = [e for e in (_normalized(x, norm) for x in extrusions) if e is not None]
@@ -105,7 +102,8 @@ def normalized_model(extrusions: list[SourceExtrusion], provenance: dict | None 
 def normalized_boxes(boxes: list[dict]) -> tuple[list[ExtrusionBox], Normalization]:
     """User boxes `{"min", "max", "direction", "op"}` in the user's units -> boxes in the
     normalized cube and the normalization back (the union boxes fill it, as for models).
-    A cut box reaching outside the cube is clipped; one wholly outside is an error."""
+    The boxes keep their order, so the first must be a union, as in a model. A cut box
+    reaching outside the cube is clipped; one wholly outside is an error."""
     if not isinstance(boxes, list) or not boxes:
         raise ValidationError("boxes must be a non-empty list of {min, max, direction, op} objects")
     raw = []
@@ -124,9 +122,8 @@ def normalized_boxes(boxes: list[dict]) -> tuple[list[ExtrusionBox], Normalizati
         if (hi <= lo).any():
             raise ValidationError(f"box {i}: max must exceed min along every axis, got {lo.tolist()}..{hi.tolist()}")
         raw.append((lo, hi, direction, op))
+    check_first_union([op for *_, op in raw], "box")
     unions = [(lo, hi) for lo, hi, _, op in raw if op is Op.UNION]
-    if not unions:
-        raise ValidationError("at least one box must be a union")
     norm = Normalization.fitting(np.min([u[0] for u in unions], axis=0), np.max([u[1] for u in unions], axis=0))
     out = []
     for i, (lo, hi, direction, op) in enumerate(raw):

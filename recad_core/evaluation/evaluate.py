@@ -15,7 +15,7 @@ share of a set's valid parts that are one connected solid (`pieces.piece_count` 
 solid, of the read-back mesh for mesh files), over all of them and over the parts of more
 than one extrusion; it is a property of the set, not of a run. Valid (B-rep) is the peers'
 Valid: the share of the raw outputs whose B-rep, written as STEP and read back, passes
-OpenCASCADE's BRepCheck_Analyzer (`step.brep_valid`); it needs the `step` extra and models
+OpenCASCADE's BRepCheck_Analyzer (`step.check_brep`); it needs the `step` extra and models
 (mesh files have no B-rep), and says so when it is not computed.
 
 **The COV / MMD search.** All 25 million Chamfer pairs of the full protocol would take days
@@ -46,6 +46,7 @@ from __future__ import annotations
 import os
 import time
 import zlib
+from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -59,9 +60,9 @@ from .. import defaults
 from ..data.dataset import iter_model_paths, load_models
 from ..errors import RecadFileError
 from ..geometry.brep import ocp_problem
-from ..geometry.mesh_export import FORMATS
+from ..geometry.formats import MESH_FORMATS
 from ..geometry.pieces import mesh_piece_count, piece_count
-from ..geometry.step import brep_valid
+from ..geometry.step import check_brep
 from ..geometry.validity import check_part, read_back
 from ..part.boxes import ExtrusionBox
 from ..part.dedup import model_key
@@ -84,7 +85,7 @@ class EvalSet:
     """What is evaluated: the valid meshes, the models behind them when the set is models
     (for Unique / Novel), the raw count Valid is a share of, each valid part's pieces and
     (for models) extrusions, and how many models pass the B-rep check (None, with the
-    reason in `brep_note`, when it was not computed)."""
+    reason in `brep_note`, when it was not computed) and why each other one fails."""
 
     name: str
     meshes: list[trimesh.Trimesh]
@@ -95,6 +96,8 @@ class EvalSet:
     brep_valid: int | None = None
     brep_note: str = ""
     brep_checked: int | None = None
+    #: {"id", "reason", "detail"} of each B-rep checked model that fails the check.
+    brep_failures: list[dict] = field(default_factory=list)
     #: (valid parts, raw outputs) among every candidate a generator drew, where it recorded them
     #: (`recad generate` redraws rejected candidates, so its files alone hold only valid ones).
     raw: tuple[int, int] | None = None
@@ -133,7 +136,7 @@ def models_set(name: str, models: Sequence[CADModel], total: int | None = None, 
     """Each model checked by `validity.check_part` (built, exported to STL, read back as a
     closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
     the way HNC-CAD samples its exported files. With `brep` (and OCP), every model's B-rep
-    is checked too (`step.brep_valid`), whatever its mesh check says: the evaluated sets ask
+    is checked too (`step.check_brep`), whatever its mesh check says: the evaluated sets ask
     for it, the references (thousands of parts, whose B-rep nobody reports) do not. With
     `brep_limit`, only the first that many models are B-rep checked (about 0.1 s a part)."""
     meshes, pieces, extrusions = [], [], []
@@ -145,9 +148,11 @@ def models_set(name: str, models: Sequence[CADModel], total: int | None = None, 
             extrusions.append(len(model))
     no_brep = ocp_problem() if brep else "not asked for"
     limit = len(models) if brep_limit is None else min(brep_limit, len(models))
-    breps = None if no_brep else sum(brep_valid(model) for model in models[:limit])
+    verdicts = [] if no_brep else [(model.id, check_brep(model)) for model in models[:limit]]
+    failures = [{"id": i, "reason": v.reason, "detail": v.detail} for i, v in verdicts if not v.valid]
     return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions,
-                   breps, f"not computed: {no_brep}" if no_brep else "", None if no_brep else limit)
+                   None if no_brep else len(verdicts) - len(failures), f"not computed: {no_brep}" if no_brep else "",
+                   None if no_brep else limit, brep_failures=failures)
 
 
 def _run_counts(summary: Path) -> tuple[int, tuple[int, int] | None]:
@@ -177,7 +182,7 @@ def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False,
         summary = folder / "summary.json"
         total, raw = _run_counts(summary) if summary.is_file() else (len(paths), None)
         return replace(models_set(name, models, total, brep=brep, brep_limit=brep_limit), raw=raw)
-    files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in FORMATS)
+    files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in MESH_FORMATS)
     meshes = []
     for path in files:
         mesh, _ = read_back(path.read_bytes(), path.suffix.lower().lstrip("."))
@@ -432,6 +437,8 @@ def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> d
     row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid_share,
            "Valid_brep": method.valid_brep, "Valid_brep_note": method.brep_note,
            "Valid_brep_checked": method.brep_checked,
+           "Valid_brep_invalid": dict(sorted(Counter(f["reason"] for f in method.brep_failures).items())),
+           "Valid_brep_failures": method.brep_failures,
            "OnePiece": method.one_piece(), "OnePiece_multi": method.one_piece(multi=True),
            "runs": per_run, "seconds": sum(r["seconds"]["total"] for r in per_run)}
     for metric in ("COV", "MMD", "JSD"):

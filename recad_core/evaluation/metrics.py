@@ -1,17 +1,15 @@
 """Generation metrics as the paper reports them (following DeepCAD's and HNC-CAD's public
-evaluation): COV and MMD with Chamfer distance between surface point clouds, JSD between
-occupancy distributions on a 28^3 grid, and Unique / Novel by model identity.
+evaluation): the surface point clouds and their normalization that COV and MMD compare
+(by Chamfer distance, in `evaluate.py`'s search), JSD between occupancy distributions on a
+28^3 grid, and Unique / Novel by model identity.
 
-Chamfer distance here is the sum of the two mean squared nearest-neighbour distances.
 Clouds are normalized one by one; by default each is centred and divided by its largest |p|;
-`center=False` only scales (DeepCAD, SkexGen). `chamfer_matrix` is exact brute force over
-all pairs: the reference the pruned search of `evaluate.py` is tested against.
+`center=False` only scales (DeepCAD, SkexGen).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import torch
 import trimesh
 
 from ..part.dedup import model_key
@@ -31,25 +29,6 @@ def normalize_cloud(points: np.ndarray, center: bool = True) -> np.ndarray:
     if center:
         p = p - p.mean(axis=0)
     return (p / max(float(np.abs(p).max()), 1e-12)).astype(np.float32)
-
-
-def chamfer_matrix(a: torch.Tensor, b: torch.Tensor, chunk: int = 16) -> torch.Tensor:
-    """(M, K) Chamfer distances between clouds a (M, n, 3) and b (K, n, 3)."""
-    out = torch.empty((a.shape[0], b.shape[0]))
-    for i in range(0, a.shape[0], chunk):
-        ai = a[i:i + chunk]
-        for j in range(b.shape[0]):
-            d = torch.cdist(ai, b[j].expand(ai.shape[0], -1, -1)) ** 2  # (c, n, n)
-            out[i:i + chunk, j] = d.min(dim=2).values.mean(dim=1) + d.min(dim=1).values.mean(dim=1)
-    return out
-
-
-def coverage_and_mmd(distances: torch.Tensor) -> tuple[float, float]:
-    """distances (generated M, reference K): COV = share of references that are some
-    generated cloud's nearest; MMD = mean over references of the distance to the nearest
-    generated cloud."""
-    covered = torch.unique(distances.argmin(dim=1)).numel()
-    return covered / distances.shape[1], float(distances.min(dim=0).values.mean())
 
 
 def occupancy(clouds: np.ndarray, resolution: int = JSD_RESOLUTION) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The model and generation with it: the networks' arrays (`encoding`), the torch networks
 (`networks/`), noise and sampling (`diffusion`), the retrieval database (`retrieval`), the
-bundled models by name (`bundled`), pulling and holding parts together (`connect`) and
-`RecadPipeline` (`pipeline`), which loads them all and runs one generate call.
+bundled models by name (`bundled`), pulling and holding parts together (`connect`),
+`RecadPipeline` (`pipeline`), which loads them all and runs one generate call, and sketch
+interpolation with it (`interpolation`).
 
 May import: the base modules, `options`, `part` and `geometry`. Never `data`, `training`,
 `evaluation`, `batch` or `commands`. torch is imported only by the modules that run the

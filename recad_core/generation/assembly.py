@@ -21,7 +21,7 @@ import numpy as np
 from ..geometry.pieces import fills_face, fit_to_sketch
 from ..geometry.solid import Solid
 from ..part.boxes import ExtrusionBox, Op
-from ..part.model import CADModel, Extrusion, Normalization
+from ..part.model import CADModel, Extrusion, Normalization, starts_with_union
 from ..part.sketch import Sketch
 from . import encoding as enc
 from .connect import hold_together
@@ -113,7 +113,7 @@ def assemble(sampled: SampledSet, *, near: NearSketches, boxes: Sequence[Extrusi
     slots += [slot for slot, _ in new]
     if kept and not new:
         return Generated(None, "nothing added")
-    if not extrusions or extrusions[0].box.op is not Op.UNION:
+    if not starts_with_union([e.box.op for e in extrusions]):
         return Generated(None, "no union box")
 
     def alternatives(e: int) -> list[Extrusion]:

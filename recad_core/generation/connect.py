@@ -24,7 +24,6 @@ part. A part that is one piece with its nearest sketches keeps them.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 import torch
@@ -101,11 +100,10 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
         if count is None or count <= 1:
             break
         for other in alternatives(i):
-            trial = model.extrusions[:i] + (other,) + model.extrusions[i + 1:]
-            trial_solid, fewer = built(trial)
+            swapped = model.with_extrusion(i, other)
+            trial_solid, fewer = built(swapped.extrusions)
             if fewer is None or fewer >= count:
                 continue
-            swapped = replace(model, extrusions=trial)
             if check_part(swapped, solid=trial_solid).valid:
                 model, solid, count = swapped, trial_solid, fewer
                 if count == 1:

@@ -14,15 +14,18 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..geometry.brep import require_ocp
-from ..geometry.mesh_export import STEP_FORMAT
+from ..geometry.formats import STEP
 from ..geometry.pieces import NOT_FILLED, PIECES, PieceRule
 from ..geometry.step import step_of_checked
 from ..geometry.validity import CHECK_FORMAT, Checked, check_part
 from ..options import Conditioning, Sampling
 from ..part.model import CADModel
-from .assembly import Generated
+
+if TYPE_CHECKING:  # assembly imports torch (connect); the Blender add-on imports this module while it registers
+    from .assembly import Generated
 
 #: The reasons of candidates that were valid parts, turned away by the one-piece rule.
 RULE_REASONS = (PIECES, NOT_FILLED)
@@ -55,7 +58,7 @@ class Judge:
     and whether meshes go out in source units."""
 
     def __init__(self, rule: PieceRule, *, fmt: str | None = None, denormalize: bool = False):
-        if fmt == STEP_FORMAT:
+        if fmt == STEP:
             require_ocp()
         self.rule, self.fmt, self.denormalize = rule, fmt, denormalize
 
@@ -72,7 +75,7 @@ class Judge:
         problem = self.rule.sketch_problem(model)
         if problem:
             return Verdict(reason=problem[0], detail=problem[1])
-        mesh_fmt = CHECK_FORMAT if self.fmt in (None, STEP_FORMAT) else self.fmt
+        mesh_fmt = CHECK_FORMAT if self.fmt in (None, STEP) else self.fmt
         checked = check_part(model, fmt=mesh_fmt, denormalize=self.denormalize, solid=candidate.solid)
         if not checked.valid:
             return Verdict(reason=checked.reason, detail=checked.detail)
@@ -81,7 +84,7 @@ class Judge:
             return Verdict(reason=problem[0], detail=problem[1])
         if self.fmt is None:
             return Verdict(model, checked)
-        if self.fmt != STEP_FORMAT:
+        if self.fmt != STEP:
             return Verdict(model, checked, checked.data)
         stepped = step_of_checked(model, checked, denormalize=self.denormalize)
         if not stepped.valid:

@@ -1,14 +1,16 @@
 """CADModel: an ordered list of (box, sketch) extrusions plus where it came from.
 
-Booleans apply in list order; the first extrusion must be a union (there is nothing to
-subtract from yet). `Normalization` maps the model's [-1, 1]^3 back to source units:
-source = normalized * scale + offset.
+Booleans apply in list order, so the first extrusion must be a union (there is nothing to
+subtract from yet): `check_first_union` is that rule for every ordered list of extrusions
+or boxes (models, user box layouts, box conditioning). `Normalization` maps the model's
+[-1, 1]^3 back to source units: source = normalized * scale + offset.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -16,6 +18,19 @@ from ..errors import ValidationError
 from ..fields import finite_float, finite_floats
 from .boxes import ExtrusionBox, Op
 from .sketch import Sketch
+
+
+def starts_with_union(ops: Sequence[Op]) -> bool:
+    """Whether Booleans applied in this order have material to start from."""
+    return bool(ops) and Op(ops[0]) is Op.UNION
+
+
+def check_first_union(ops: Sequence[Op], what: str) -> None:
+    """A ValidationError unless the first of `ops` (of `what`: extrusions, boxes) is a union."""
+    if not ops:
+        raise ValidationError(f"at least one {what} is needed")
+    if not starts_with_union(ops):
+        raise ValidationError(f"the first {what} must be a union: there is no material to subtract from yet")
 
 
 @dataclass(frozen=True)
@@ -69,17 +84,25 @@ class CADModel:
     def __post_init__(self) -> None:
         exts = tuple(self.extrusions)
         object.__setattr__(self, "extrusions", exts)
-        if not exts:
-            raise ValidationError("a model needs at least one extrusion")
         for i, e in enumerate(exts):
             if not isinstance(e, Extrusion):
                 raise ValidationError(f"extrusion {i} is a {type(e).__name__}, not an Extrusion")
-        if exts[0].box.op is not Op.UNION:
-            raise ValidationError("the first extrusion must be a union: there is no material to subtract from")
-
-    @property
-    def boxes(self) -> list[ExtrusionBox]:
-        return [e.box for e in self.extrusions]
+        check_first_union([e.box.op for e in exts], "extrusion")
 
     def __len__(self) -> int:
         return len(self.extrusions)
+
+    def with_extrusion(self, index: int, extrusion: Extrusion) -> "CADModel":
+        """The model with extrusion `index` replaced; normalization, provenance and id kept."""
+        i = self._existing(index)
+        return replace(self, extrusions=(*self.extrusions[:i], extrusion, *self.extrusions[i + 1:]))
+
+    def with_sketch(self, index: int, sketch: Sketch) -> "CADModel":
+        """The model with extrusion `index` drawn from `sketch` on the same box (a sketch edit,
+        an interpolation frame)."""
+        return self.with_extrusion(index, Extrusion(self.extrusions[self._existing(index)].box, sketch))
+
+    def _existing(self, index: int) -> int:
+        if not 0 <= index < len(self.extrusions):
+            raise ValidationError(f"extrusion {index} does not exist (the model has {len(self.extrusions)})")
+        return index

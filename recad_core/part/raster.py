@@ -24,10 +24,6 @@ def unit_to_pixel(points: np.ndarray, resolution: int) -> np.ndarray:
     return np.stack([points[:, 0] * resolution, (1.0 - points[:, 1]) * resolution], axis=1)
 
 
-def pixel_to_unit(points: np.ndarray, resolution: int) -> np.ndarray:
-    return np.stack([points[:, 0] / resolution, 1.0 - points[:, 1] / resolution], axis=1)
-
-
 def _spans(polys: list[np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Even-odd fill of polygons in continuous pixel coordinates of an n x n grid, as
     horizontal spans (row, first column, end column): the pixels whose centre

@@ -15,10 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..generation.encoding import DIRECTIONS, box_coords, guidance_vector
-from ..part.boxes import ExtrusionBox
+from ..generation.encoding import DIRECTIONS
 from ..part.curves import Loop, Profile
-from ..part.model import CADModel, Extrusion
 from ..part.sketch import Sketch
 
 #: Raster flip codes 0..3: bit 0 mirrors u (the image's columns), bit 1 mirrors v (its rows).
@@ -80,16 +78,4 @@ def flip_sketch(sketch: Sketch, code: int) -> Sketch:
                                      tuple(_mirror_loop(h, axis, sketch.frame[axis]) for h in p.holes)) for p in profiles)
     hi = None if sketch.raster_hi is None else flip_raster(sketch.raster_hi, code)
     return Sketch(flip_raster(sketch.raster, code), profiles, sketch.frame, hi)
-
-
-def transform_model(model: CADModel, symmetry: Symmetry) -> CADModel:
-    """The whole part under the map (the meaning that `transform_boxes` and `flip_raster`
-    apply to a model's training arrays)."""
-    extrusions = []
-    for e in model.extrusions:
-        coords, guide, code = transform_boxes(box_coords(e.box).astype(float),
-                                              guidance_vector(e.box.direction, e.box.op), symmetry)
-        box = ExtrusionBox(tuple(coords[:3]), tuple(coords[3:]), DIRECTIONS[int(np.argmax(guide[:3]))], e.box.op)
-        extrusions.append(Extrusion(box, flip_sketch(e.sketch, int(code))))
-    return CADModel(tuple(extrusions), model.normalization, model.provenance, model.id)
 

@@ -1,7 +1,7 @@
 """Measure STEP export on a folder of *.recad.json models (docs/benchmarks.md#step-export):
 per part, the mesh check (`validity.check_part`), the STEP file on top of it
 (`step.step_of_checked`: B-rep, write, read back, analyzer, volumes) and the peers' check
-(`step.brep_valid`), in CPU seconds; the (STEP - solid) / solid volume spread, and what is
+(`step.check_brep`), in CPU seconds; the (STEP - solid) / solid volume spread, and what is
 left of it beyond the polygonization's share. One JSON line per part goes to --rows.
 
     .venv/bin/python scripts/bench_step.py DIR [--denormalize] [--rows OUT.jsonl] [--limit N] [--no-brep-valid]
@@ -20,7 +20,7 @@ import numpy as np
 
 from recad_core.data.dataset import iter_model_paths, load_models
 from recad_core.part.model import CADModel
-from recad_core.geometry.step import StepChecked, brep_valid, step_of_checked
+from recad_core.geometry.step import StepChecked, check_brep, step_of_checked
 from recad_core.geometry.validity import check_part
 
 
@@ -33,7 +33,7 @@ def measure(model: CADModel, denormalize: bool, peers: bool = True) -> dict:
         StepChecked(checked, reason=checked.reason, detail=checked.detail)
     step_s = time.process_time() - clock
     clock = time.process_time()
-    peers = brep_valid(model) if peers else None
+    peers = check_brep(model).valid if peers else None
     brep_s = time.process_time() - clock if peers is not None else None
     measured = bool(stepped.solid_volume)
     return {"id": model.id, "extrusions": len(model), "mesh_valid": checked.valid, "step_valid": stepped.valid,

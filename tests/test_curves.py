@@ -170,6 +170,41 @@ def test_points_must_be_finite_2d(p):
         Circle(p, 1.0)
 
 
+# --- one angle grid ----------------------------------------------------------------------
+
+def nearest(points: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """Each point's distance to the nearest of the others."""
+    return np.linalg.norm(points[:, None] - others[None], axis=2).min(axis=1)
+
+
+def test_a_circle_and_an_arc_of_it_in_frames_of_other_scales_share_their_vertices():
+    # DeepCAD 00120317: a hole (a circle of radius 0.4 on a face at scale 0.25) and, in a
+    # later sketch drawn at scale 1, a slot whose arc is the hole circle's upper half
+    hole = 0.25 * Circle((0.5, 0.5), 0.4).points()
+    slot_arc = arc_chain(Arc((0.3, 0.2), (0.2, 0.3), (0.1, 0.2))) - 0.075  # centre (0.2, 0.2), radius 0.1
+    assert len(slot_arc) == len(hole) // 2 + 1 and nearest(slot_arc, hole).max() < 1e-12
+
+
+@pytest.mark.parametrize("r", [1e-3, 0.05, 0.25, curves.GRID_RADIUS])
+def test_every_circle_a_frame_holds_has_the_same_vertex_angles(r):
+    pts = Circle((0.5, 0.5), r).points() - 0.5
+    angles = np.arctan2(pts[:, 1], pts[:, 0]) % (2 * math.pi)
+    n = len(Circle((0.5, 0.5), curves.GRID_RADIUS).points())
+    np.testing.assert_allclose(angles, np.arange(n) * 2 * math.pi / n, atol=1e-9)
+
+
+@pytest.mark.parametrize("a0, sweep", [(0.3, 2.0), (0.3, -2.0), (-3.0, 5.9), (2.0, -0.05)])
+def test_an_arcs_vertices_are_its_start_and_the_circles_grid_points_inside_it_in_order(a0, sweep):
+    c, r = (0.4, 0.6), 0.3
+    arc = Arc(on_circle(c, r, a0), on_circle(c, r, a0 + sweep / 2), on_circle(c, r, a0 + sweep))
+    grid = Circle(c, r).points()
+    along = ((np.arange(len(grid)) * 2 * math.pi / len(grid) - a0) * np.sign(sweep)) % (2 * math.pi)
+    inside = grid[np.argsort(along)][: int(np.sum(along < abs(sweep)))]
+    pts = arc.points()
+    assert tuple(pts[0]) == arc.start
+    np.testing.assert_allclose(pts[1:], inside, atol=1e-12)
+
+
 # --- loops -------------------------------------------------------------------------------
 
 def test_closed_chain_and_its_polygon():

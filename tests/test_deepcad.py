@@ -16,6 +16,7 @@ from recad_core.part.curves import Arc, Circle, Line
 from recad_core.data.deepcad import import_deepcad, import_model
 from recad_core.errors import ImportSkip, RecadFileError
 from recad_core.geometry.solid import GRID, build_solid
+from recad_core.geometry.validity import check_part
 
 SAMPLES = Path(__file__).resolve().parents[2] / "shared" / "data" / "deepcad_samples"
 
@@ -105,7 +106,7 @@ def test_cut_becomes_subtract_and_holes_stay_circles():
     data = _file(sketches, [_extrude([("S", "P")], d1=1.0),
                             _extrude([("T", "Q")], op="CutFeatureOperation", d1=-1.0)])
     model = import_model(data)
-    assert [b.op for b in model.boxes] == [Op.UNION, Op.SUBTRACT]
+    assert [e.box.op for e in model.extrusions] == [Op.UNION, Op.SUBTRACT]
     (curve,) = model.extrusions[1].sketch.profiles[0].outer.curves
     assert isinstance(curve, Circle)
     volume = build_solid(model).volume * model.normalization.scale ** 3
@@ -297,3 +298,14 @@ def test_real_deepcad_files_import_and_rebuild_inside_their_stored_boxes(tmp_pat
     assert check["equal_rate"] >= 0.80
     for path in sorted(tmp_path.glob("*.recad.json"))[:20]:
         assert build_solid(recad_json.load(path)).valid
+
+
+@pytest.mark.skipif(not (SAMPLES / "00120317.json").is_file(), reason="the DeepCAD samples in ../shared/data are not here")
+@pytest.mark.parametrize("denormalize", [False, True], ids=["normalized", "source units"])
+def test_a_slot_whose_arc_is_half_an_earlier_holes_circle_is_one_closed_manifold(denormalize):
+    # 00120317: the hole's sketch and the slot's map onto their faces at scales 0.84 and
+    # 0.16, so the circle and the arc are drawn in frame units five times apart; both are
+    # polygonized on one angle grid, and the two cuts share their walls
+    model = import_model(json.loads((SAMPLES / "00120317.json").read_text()), "00120317")
+    checked = check_part(model, denormalize=denormalize)
+    assert checked.valid, (checked.reason, checked.detail)

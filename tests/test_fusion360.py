@@ -223,7 +223,7 @@ def test_a_subtracted_face_is_a_vector_hole_and_arcs_stay_arcs():
     (plate,), (half_disc,) = (e.sketch.profiles for e in model.extrusions)
     assert len(plate.holes) == 1 and isinstance(plate.holes[0].curves[0], Circle)
     assert {type(c).__name__ for c in half_disc.outer.curves} == {"Line", "Arc"}
-    assert volume == pytest.approx(16 - math.pi + 2 * math.pi, rel=1e-3)
+    assert volume == pytest.approx(16 - math.pi + 2 * math.pi, rel=2e-3)  # a 72-gon: 99.87% of the circle
 
 
 def test_a_cut_covering_an_earlier_face_removes_it_as_build123d_does():
@@ -239,7 +239,7 @@ def test_a_cut_covering_an_earlier_face_removes_it_as_build123d_does():
         extrude(amount=1)
     """)
     _, volume, _ = rebuilt(script({"9_a_0": body}))
-    assert volume == pytest.approx(math.pi * 3, rel=1e-3)  # the ring only: the inner disc went too
+    assert volume == pytest.approx(math.pi * 3, rel=2e-3)  # the ring only: the inner disc went too
 
 
 def test_a_plain_extrude_takes_every_sketch_since_the_last_extrude():
@@ -265,7 +265,7 @@ def test_a_build_line_with_several_loops_and_a_seam_is_one_face_with_holes():
     model, volume, _ = rebuilt(script({"17_a_0": body}))
     (ring,) = model.extrusions[0].sketch.profiles
     assert len(ring.outer.curves) == 3 and len(ring.holes) == 1
-    assert volume == pytest.approx(3 * math.pi, rel=1e-3)
+    assert volume == pytest.approx(3 * math.pi, rel=2e-3)
 
 
 def test_a_cut_crossing_a_face_outline_gives_the_exact_boolean_region_as_polygons():

@@ -17,16 +17,21 @@ from helpers import box, circle_loop, full_raster, model_of, rect_loop
 
 from recad_core.geometry import brep as brep_module
 from recad_core.generation import bundled
-from recad_core.geometry.brep import StepUnavailable, build_brep, ocp_problem, shape_volume
+from recad_core.geometry.brep import (INVALID_BREP, Brep, StepUnavailable, build_brep, occt_errors, ocp_problem,
+                                      shape_volume)
 from recad_core.part.curves import Arc, Circle, Line, Loop, Profile
 from recad_core.part.model import Normalization
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import LoopSource, build_solid
-from recad_core.geometry.step import VOLUME_TOLERANCE, brep_valid, check_step, read_step
+from recad_core.geometry.step import VOLUME_TOLERANCE, check_brep, check_step, read_step
 
 needs_ocp = pytest.mark.skipif(ocp_problem() is not None, reason=f"{ocp_problem()}")
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fusion360_build123d"
 needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=f"the Fusion 360 scripts are not at {SHARED}")
+#: Part 891 of `recad generate --count 1500 --seed 77` (fusion360 model, commit 575a042), whose
+#: B-rep build raised Standard_ConstructionError (../shared/data/regressions/README.md).
+ZERO_NORM_PART = SHARED.parent / "regressions" / "occt-zero-norm-direction.recad.json"
+needs_zero_norm_part = pytest.mark.skipif(not ZERO_NORM_PART.is_file(), reason=f"no regression part at {ZERO_NORM_PART}")
 
 R, T = 0.25, 0.4  # the plate's hole radius (in its 1 x 1 frame) and its thickness
 HOLE = 2 * R  # the hole's radius on the plate, which spans [-1, 1]^2
@@ -38,6 +43,17 @@ def plate(frame=(1.0, 1.0), hole=Circle((0.5, 0.5), R), holes=(), **kw):
     w, h = frame
     sketch = Sketch.from_profiles([Profile(rect_loop(0, 0, w, h), (Loop((hole,)),) if hole else holes)], frame)
     return model_of((box((-1, -1, -T / 2), (1, 1, T / 2)), sketch), **kw)
+
+
+def flat_arc_plate(**kw):
+    """A plate whose top side is an arc 1e-9 off its chord: the mesh takes it as the line it
+    nearly is, OCCT makes no arc of it (GC_MakeArcOfCircle raises StdFail_NotDone)."""
+    loop = Loop((Line((0.1, 0.1), (0.9, 0.1)), Line((0.9, 0.1), (0.9, 0.9)), Arc((0.9, 0.9), (0.5, 0.9 + 1e-9), (0.1, 0.9)),
+                 Line((0.1, 0.9), (0.1, 0.1))))
+    return model_of((box((-1, -1, -T / 2), (1, 1, T / 2)), Sketch.from_profiles([Profile(loop)], (1.0, 1.0))), **kw)
+
+
+OCCT_FLAT_ARC = "StdFail_NotDone: GC_MakeArcOfCircle::Value() - no result"
 
 
 def pinched():
@@ -244,7 +260,7 @@ def test_a_part_that_fails_the_mesh_check_has_no_step_file_and_says_why():
     model = pinched()
     checked = check_step(model)
     assert not checked.valid and checked.data is None and checked.reason == "non-manifold edges"
-    assert brep_valid(model) is True  # the peers' check takes it: OCCT's solids may share an edge
+    assert check_brep(model).valid  # the peers' check takes it: OCCT's solids may share an edge
 
 
 @needs_ocp
@@ -253,6 +269,55 @@ def test_a_volume_that_disagrees_with_the_mesh_is_invalid_with_both_volumes(monk
     checked = check_step(plate())
     assert checked.reason == "STEP volume differs" and checked.data is None
     assert "STEP 1 vs solid" in checked.detail and f"+ {100 * VOLUME_TOLERANCE:g}%)" in checked.detail
+
+
+# --- OCCT's exceptions -----------------------------------------------------------------
+
+@needs_ocp
+def test_occt_errors_are_every_exception_class_ocp_binds_whatever_its_base():
+    from OCP.gp import gp_Dir
+    from OCP.Standard import Standard_Failure
+    from OCP.StdFail import StdFail_NotDone
+
+    with pytest.raises(occt_errors()) as raised:
+        gp_Dir(0.0, 0.0, 0.0)
+    assert type(raised.value).__name__ == "Standard_ConstructionError"
+    assert {Standard_Failure, StdFail_NotDone} <= set(occt_errors())
+    assert not {Exception, ValueError, StepUnavailable} & set(occt_errors())
+
+
+@needs_ocp
+def test_an_exception_occt_raises_is_the_parts_reason_with_its_message():
+    model = flat_arc_plate()
+    assert build_brep(model).reason == INVALID_BREP and build_brep(model).detail == OCCT_FLAT_ARC
+    checked = check_step(model)
+    assert checked.checked.valid  # the mesh check passes: the B-rep is what fails
+    assert (checked.reason, checked.detail, checked.data) == (INVALID_BREP, OCCT_FLAT_ARC, None)
+    peers = check_brep(model)
+    assert (peers.reason, peers.detail, peers.shape) == (INVALID_BREP, OCCT_FLAT_ARC, None)
+
+
+@needs_ocp
+def test_an_exception_occt_raises_after_the_build_is_the_parts_reason_too(monkeypatch):
+    from OCP.TopoDS import TopoDS_Shape
+
+    # a B-rep that came out as a null shape: OCCT raises Standard_NullObject on moving it
+    monkeypatch.setattr("recad_core.geometry.step.build_brep", lambda model, source: Brep(TopoDS_Shape()))
+    checked = check_step(plate(), transform=np.diag([2.0, 1.0, 1.0, 1.0]))
+    assert (checked.reason, checked.detail, checked.data) == (INVALID_BREP, "Standard_NullObject", None)
+
+
+@needs_ocp
+@needs_zero_norm_part
+def test_the_part_whose_b_rep_build_raised_is_written_as_step_once_each_extrusion_is_one_tool():
+    # one Boolean of its second extrusion's seven prisms, which share arcs, left an invalid
+    # solid on which merging faces raised Standard_ConstructionError
+    from recad_core.part import recad_json
+
+    model = recad_json.load(ZERO_NORM_PART)
+    checked = check_step(model)
+    assert checked.valid, (checked.reason, checked.detail)
+    assert check_brep(model).valid
 
 
 # --- the command line ------------------------------------------------------------------
@@ -272,6 +337,21 @@ def test_recad_mesh_writes_step_files_and_counts_the_invalid(tmp_path, capsys):
     back = read_step((tmp_path / "out" / "plate.step").read_bytes())
     assert shape_volume(back) == pytest.approx(PLATE_VOLUME * 8, rel=1e-9)
     assert "meshed 1 of 2 models" in capsys.readouterr().out
+
+
+@needs_ocp
+def test_recad_mesh_counts_an_occt_exception_as_the_parts_reason_and_meshes_the_rest(tmp_path):
+    from recad_core.part import recad_json
+    from recad_core.cli import main
+
+    src = tmp_path / "in"
+    recad_json.save(plate(id="plate"), src / "plate.recad.json")
+    recad_json.save(flat_arc_plate(id="flat"), src / "flat.recad.json")
+    assert main(["mesh", str(src), "--out", str(tmp_path / "out"), "--format", "step"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert (summary["valid"], summary["invalid"]) == (1, {INVALID_BREP: 1})
+    assert summary["failures"][0]["id"] == "flat" and summary["failures"][0]["detail"] == OCCT_FLAT_ARC
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["plate.step", "summary.json"]
 
 
 def test_recad_mesh_step_without_ocp_is_one_error_naming_the_extra(tmp_path, monkeypatch, capsys):
@@ -295,15 +375,28 @@ def test_a_set_counts_valid_b_rep_beside_the_strict_mesh_valid():
     assert (parts.valid, parts.brep_valid, parts.valid_brep) == (1, 2, 100.0)
 
 
+@needs_ocp
+def test_a_set_counts_an_occt_exception_as_an_invalid_b_rep_with_its_message():
+    from recad_core.evaluation.evaluate import models_set
+
+    parts = models_set("parts", [plate(id="plate"), flat_arc_plate(id="flat")], brep=True)
+    assert (parts.valid, parts.brep_valid, parts.valid_brep) == (2, 1, 50.0)
+    assert parts.brep_failures == [{"id": "flat", "reason": INVALID_BREP, "detail": OCCT_FLAT_ARC}]
+
+
 @pytest.mark.slow
 @needs_ocp
 def test_the_evaluation_table_has_valid_b_rep_beside_valid():
     from recad_core.evaluation.evaluate import Protocol, evaluate, format_table, models_set
 
     parts = models_set("parts", [plate(), pinched()], brep=True)
-    result = evaluate([parts], [parts], Protocol(points=64, n_ref=4, runs=1))
-    row = result["tables"][0]["rows"][0]
-    assert (row["Valid"], row["Valid_brep"]) == (50.0, 100.0)
+    flawed = models_set("flawed", [flat_arc_plate(id="flat")], brep=True)
+    result = evaluate([parts, flawed], [parts], Protocol(points=64, n_ref=4, runs=1))
+    row, flawed_row = result["tables"][0]["rows"]
+    assert (row["Valid"], row["Valid_brep"], row["Valid_brep_invalid"]) == (50.0, 100.0, {})
+    assert (flawed_row["Valid"], flawed_row["Valid_brep"], flawed_row["Valid_brep_invalid"]) == \
+        (100.0, 0.0, {INVALID_BREP: 1})
+    assert flawed_row["Valid_brep_failures"][0]["detail"] == OCCT_FLAT_ARC
     header, _, line = format_table(result).splitlines()[1:4]
     cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in line.split("|")]))
     assert (cells["Valid %"], cells["Valid (B-rep) %"]) == ("50.00", "100.00")

@@ -13,7 +13,7 @@ from bpy_session import PKG, blender, bpy, installed, extension_zip  # noqa: F40
 from helpers import box, model_of, rect_loop, circle_loop
 
 from recad_core.geometry.brep import ocp_problem, shape_volume
-from recad_core.part.curves import Profile
+from recad_core.part.curves import Arc, Line, Loop, Profile
 from recad_core.part.model import Normalization
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import build_solid
@@ -53,5 +53,20 @@ def test_export_offers_step_and_writes_the_b_rep_where_the_result_is(blender, tm
 def test_the_menu_names_step_and_the_preferences_hint_says_how_to_get_it(blender):
     menus = importlib.import_module(f"{PKG}.recad_blender.menus")
     step_export = importlib.import_module(f"{PKG}.recad_blender.step_export")
-    assert step_export.step_available() and menus.EXPORT_TEXT_STEP.endswith("/.step)")
+    assert step_export.step_available() and menus.export_text(step=True) == "RECAD Result (.stl/.obj/.glb/.step)"
     assert "pip install 'recad[step]'" in step_export.STEP_HINT and "--with-step" in step_export.STEP_HINT
+
+
+def test_a_result_whose_b_rep_occt_cannot_make_is_refused_with_occts_message(blender, tmp_path):
+    objects = importlib.import_module(f"{PKG}.recad_blender.objects")
+    # the top side is an arc 1e-9 off its chord: GC_MakeArcOfCircle raises StdFail_NotDone
+    loop = Loop((Line((0.1, 0.1), (0.9, 0.1)), Line((0.9, 0.1), (0.9, 0.9)), Arc((0.9, 0.9), (0.5, 0.9 + 1e-9), (0.1, 0.9)),
+                 Line((0.1, 0.9), (0.1, 0.1))))
+    model = model_of((box((-1, -1, -0.2), (1, 1, 0.2)), Sketch.from_profiles([Profile(loop)], (1.0, 1.0))))
+    result = objects.add_result(bpy.context.scene, model, build_solid(model).manifold, "generate", "Flat")
+    result.select_set(True)
+    bpy.context.view_layer.objects.active = result
+    path = tmp_path / "flat.step"
+    with pytest.raises(RuntimeError, match=r"not a valid part \(invalid B-rep, StdFail_NotDone: GC_MakeArcOfCircle"):
+        bpy.ops.recad.export(filepath=str(path), format="STEP")
+    assert not path.exists()

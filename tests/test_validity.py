@@ -13,7 +13,7 @@ import trimesh
 from recad_core.part import recad_json
 from recad_core.part.curves import Profile
 from recad_core.data.deepcad import import_deepcad
-from recad_core.geometry.mesh_export import FORMATS
+from recad_core.geometry.formats import MESH_FORMATS
 from recad_core.part.model import Normalization
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import LoopSource
@@ -23,15 +23,14 @@ from recad_core.geometry.validity import check_part, read_back
 from helpers import box, circle_loop, full_sketch, model_of, rect_loop
 
 DEEPCAD_SAMPLES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "deepcad_samples"
-#: The imported samples that are still pinched, each with why. Two are pinched by design,
-#: like two cubes sharing an edge: no tolerance can tell merged from apart there, so the
-#: check must report them. 00340253: a plate that meets a U-shaped block only along the
-#: edges of its channel; 00820585: a panel that meets two others only along edges. One is
-#: not: 00120317 cuts a slot whose arc is the upper half of an earlier hole's circle, and
-#: the arc and the circle, in two sketches of different frame sizes, are sampled at
-#: different angles (curves.py); the slivers between the two polygons meet at their common
-#: quarter points.
-DEEPCAD_PINCHED = {"00120317", "00340253", "00820585"}
+#: The imported samples that are pinched by design, like two cubes sharing an edge: no
+#: tolerance can tell merged from apart there, so the check must report them. 00340253: a
+#: plate that meets a U-shaped block only along the edges of its channel; 00820585: a panel
+#: that meets two others only along edges. Four touch only along a circle, which sampling
+#: every circle on one angle grid (curves.py) makes exact: 00380092 and 00380593 stack tubes
+#: whose lower bore is the upper tube's outer circle, 00340336 ends rods at a plate's holes of
+#: the same radius, 00380253 puts a cylinder under a plate whose outline hugs its circle.
+DEEPCAD_PINCHED = {"00340253", "00820585", "00340336", "00380092", "00380253", "00380593"}
 
 
 def unit_cube(lo=(0.0, 0.0, 0.0)):
@@ -51,7 +50,7 @@ def as_bytes(mesh: trimesh.Trimesh, fmt: str) -> bytes:
 
 # --- what is valid ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("fmt", MESH_FORMATS)
 def test_a_closed_box_is_valid_in_every_format(fmt):
     checked = check_part(model_of(unit_cube((-0.5, -0.5, -0.5))), fmt=fmt)
     assert checked.valid and checked.reason is None and checked.detail == ""
@@ -132,7 +131,7 @@ def plate_with_hole():
                     normalization=Normalization(25.0, (100.0, -50.0, 10.0)))
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("fmt", MESH_FORMATS)
 def test_denormalize_checks_the_mesh_in_source_units(fmt):
     model = plate_with_hole()
     normalized, source = check_part(model, fmt=fmt), check_part(model, fmt=fmt, denormalize=True)

@@ -17,7 +17,7 @@ from .. import defaults
 from ..data.dataset import load_models
 from ..errors import RecadFileError
 from ..fileio import write_atomic
-from ..geometry.mesh_export import STEP_FORMAT
+from ..geometry.formats import STEP
 from ..geometry.solid import LoopSource
 from ..geometry.step import check_file, require_ocp
 from ..part.recad_json import model_id
@@ -35,7 +35,7 @@ def run_mesh(paths: Sequence[Path], out: Path, *, fmt: str = defaults.MESH_FORMA
              described_input: str = "") -> dict:
     """Mesh the model files at `paths` into `out`; returns the summary (also OUT/summary.json).
     `described_input` is what the summary names as the input (the folder or file given)."""
-    if fmt == STEP_FORMAT:
+    if fmt == STEP:
         require_ocp()  # before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

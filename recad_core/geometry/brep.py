@@ -12,11 +12,15 @@ raster (no vector profiles, or `LoopSource.CONTOUR`) use the very polygons the m
 extrudes (`solid.face_section` of the contour extraction), so both builders agree on them.
 
 OCP is imported only inside the functions that build, so `recad_core` imports without it;
-a missing OCP raises `StepUnavailable`, which names the extra to install.
+a missing OCP raises `StepUnavailable`, which names the extra to install. An exception OCCT
+raises while building (`occt_errors`) is the part's reason INVALID_BREP with OCCT's message,
+never the end of a run: it says the geometry is beyond OCCT, not that RECAD failed.
 """
 
 from __future__ import annotations
 
+import functools
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +43,8 @@ STRETCH_TOLERANCE = 1e-9
 MIN_EDGE = 1e-7
 #: Relative precision of `shape_volume`'s integration.
 VOLUME_PRECISION = 1e-9
+#: The reason of a part whose B-rep OCCT cannot build, read back or pass.
+INVALID_BREP = "invalid B-rep"
 
 
 class StepUnavailable(RecadError):
@@ -58,6 +64,23 @@ def require_ocp() -> None:
     problem = ocp_problem()
     if problem:
         raise StepUnavailable(problem)
+
+
+@functools.cache
+def occt_errors() -> tuple[type[Exception], ...]:
+    """The Python classes of OCCT's exceptions, Standard_Failure and all its subclasses. OCP
+    binds each as a direct subclass of Exception (not of Standard_Failure, so `except
+    Standard_Failure` misses a Standard_ConstructionError), in the module of its OCCT
+    package, and loads every package's module when OCP itself is imported."""
+    import OCP  # noqa: F401
+
+    return tuple({value for name, module in tuple(sys.modules.items()) if name.startswith("OCP.")
+                  for value in vars(module).values() if isinstance(value, type) and issubclass(value, Exception)})
+
+
+def occt_detail(exc: Exception) -> str:
+    """OCCT's exception as a reason's detail: its class and message (some have none)."""
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,18 +325,30 @@ def _unified(shape):
 def build_brep(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Brep:
     """The model's B-rep, Booleans in order; geometry that does not build is a reason, as
     in `solid.build_solid` (an empty sketch, a Boolean OCCT reports failed, an empty
-    solid). Raises StepUnavailable without OCP."""
+    solid), and so is an exception OCCT raises (INVALID_BREP). Raises StepUnavailable
+    without OCP."""
     require_ocp()
+    try:
+        return _built(model, source)
+    except occt_errors() as exc:
+        return Brep(None, INVALID_BREP, occt_detail(exc))
+
+
+def _built(model: CADModel, source: LoopSource) -> Brep:
+    """`build_brep` where OCCT may raise. Each extrusion's prisms are fused first and the
+    Boolean takes them as one tool: a Boolean of many tools whose faces nearly coincide
+    (the profiles of one sketch that share an arc) can leave an invalid solid."""
     result, gap = None, 0.0
     for i, ext in enumerate(model.extrusions):
         prisms = extrusion_prisms(ext, source)
         if not prisms:
             return Brep(None, "empty sketch", f"extrusion {i}")
         gap += polygon_gap(ext, source)
-        if result is None:
-            result = prisms[0] if len(prisms) == 1 else _boolean(Op.UNION, prisms[:1], prisms[1:])
+        tool = prisms[0] if len(prisms) == 1 else _boolean(Op.UNION, prisms[:1], prisms[1:])
+        if result is None or tool is None:
+            result = tool
         else:
-            result = _boolean(ext.box.op, [result], prisms)
+            result = _boolean(ext.box.op, [result], [tool])
         if result is None:
             return Brep(None, "B-rep Boolean failed", f"after extrusion {i} ({ext.box.op.value})")
         if shape_volume(result) <= MIN_VOLUME:

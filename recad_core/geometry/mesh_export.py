@@ -11,11 +11,7 @@ import trimesh
 from manifold3d import Manifold
 
 from ..part.model import Normalization
-from .formats import MESH_FORMATS, STEP, Front, names
-
-#: The old names, until step.py, batch/mesh.py, batch/generate.py and evaluation/evaluate.py
-#: import `formats` (issue 25); nothing else may use them.
-FORMATS, STEP_FORMAT, EXPORT_FORMATS = MESH_FORMATS, STEP, names(Front.MESH)
+from .formats import MESH_FORMATS
 #: What trimesh's readers raise on bytes that are not a mesh of the format they were told
 #: (truncated or foreign files): parsing, unpacking, decoding and zip errors.
 MESH_READ_ERRORS = (ValueError, KeyError, IndexError, TypeError, struct.error, UnicodeDecodeError,

@@ -1,16 +1,18 @@
 """STEP files (AP214) of the B-rep (`brep.py`), and their check: a part's STEP file is good
 when the mesh check passes (`validity.check_part`, the one validity rule), the B-rep builds,
 the file reads back with STEPControl_Reader as a shape that BRepCheck_Analyzer passes, and
-its volume agrees with the manifold solid's.
+its volume agrees with the manifold solid's. An exception OCCT raises while the B-rep is
+built, moved, written, read or checked is the part's reason `invalid B-rep`, with OCCT's
+message as the detail (`brep.occt_errors`).
 
 The two volumes differ because STEP keeps arcs and circles exact while the mesh polygonizes
-them (`curves.CHORD_TOLERANCE`, at least 8 segments a circle: a tiny circle's octagon has
-10% less area), and because the mesh builder closes and snaps its sections to a grid
-(`solid.GRID`). So they agree when the difference is within the polygonization's own share
-(`brep.polygon_gap`, the slivers between each arc or circle and its polygon, computed from
-the curves and not from the B-rep) plus VOLUME_TOLERANCE of the volume; more means the two
-builders disagree on the part. Measured on the 296 DeepCAD samples and 1,000 generated
-parts (docs/benchmarks.md).
+them (`curves.CHORD_TOLERANCE`: 72 segments a circle of a frame, 0.13% less area), and
+because the mesh builder closes and snaps its sections to a grid (`solid.GRID`). So they
+agree when the difference is within the polygonization's own share (`brep.polygon_gap`,
+the slivers between each arc or circle and its polygon, computed from the curves and not
+from the B-rep) plus VOLUME_TOLERANCE of the volume; more means the two builders disagree
+on the part. Measured on the 296 DeepCAD samples and 1,000 generated parts
+(docs/benchmarks.md).
 
 Coordinates are written as they are (normalized, or the model's source units with
 `denormalize`) and STEP labels them millimetres, OCCT's default unit. The file's time
@@ -20,14 +22,15 @@ stamp is fixed, so the same part gives the same bytes.
 from __future__ import annotations
 
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..part.model import CADModel
-from .brep import analyzer_valid, build_brep, normalization_matrix, require_ocp, shape_volume, transformed
-from .mesh_export import STEP_FORMAT
+from .brep import (INVALID_BREP, Brep, analyzer_valid, build_brep, normalization_matrix, occt_detail, occt_errors,
+                   require_ocp, shape_volume, transformed)
+from .formats import STEP
 from .solid import LoopSource
 from .validity import CHECK_FORMAT, Checked, check_part
 
@@ -122,29 +125,40 @@ def read_step(data: bytes):
     return None if shape.IsNull() else shape
 
 
+def _read_back(brep: Brep, name: str, matrix: np.ndarray) -> tuple[Brep, bytes | None]:
+    """The built B-rep moved by a 4x4 `matrix`, written as STEP (its product named `name`)
+    and read back: (the shape read, which BRepCheck_Analyzer passes, and the file bytes),
+    else (why not, None). An exception OCCT raises on the way is INVALID_BREP."""
+    try:
+        shape = brep.shape if np.array_equal(matrix, np.eye(4)) else transformed(brep.shape, matrix)
+        data = step_bytes(shape, name)
+        if data is None:
+            return Brep(None, "STEP not written", "STEPControl_Writer refused the B-rep"), None
+        back = read_step(data)
+        if back is None:
+            return Brep(None, "STEP unreadable", "STEPControl_Reader found no shape"), None
+        if not analyzer_valid(back):
+            return Brep(None, INVALID_BREP, "BRepCheck_Analyzer fails the STEP shape read back"), None
+    except occt_errors() as exc:
+        return Brep(None, INVALID_BREP, occt_detail(exc)), None
+    return replace(brep, shape=back), data
+
+
 def step_of_checked(model: CADModel, checked: Checked, *, denormalize: bool = False,
                     transform: np.ndarray | None = None, source: LoopSource = LoopSource.AUTO) -> StepChecked:
     """The STEP verdict of a part whose mesh check passed: its B-rep in the same frame
     (source units with `denormalize`, then moved by a 4x4 `transform`) written, read back
     and compared."""
-    brep = build_brep(model, source)
-    if not brep.valid:
-        return StepChecked(checked, reason=brep.reason, detail=brep.detail)
     matrix = normalization_matrix(model) if denormalize else np.eye(4)
     if transform is not None:
         matrix = np.asarray(transform, float) @ matrix
-    shape = brep.shape if np.array_equal(matrix, np.eye(4)) else transformed(brep.shape, matrix)
-    data = step_bytes(shape, model.id)
-    if data is None:
-        return StepChecked(checked, reason="STEP not written", detail="STEPControl_Writer refused the B-rep")
-    back = read_step(data)
-    if back is None:
-        return StepChecked(checked, reason="STEP unreadable", detail="STEPControl_Reader found no shape")
-    if not analyzer_valid(back):
-        return StepChecked(checked, reason="invalid B-rep", detail="BRepCheck_Analyzer fails the STEP shape read back")
+    brep = build_brep(model, source)
+    back, data = _read_back(brep, model.id, matrix) if brep.valid else (brep, None)
+    if not back.valid:
+        return StepChecked(checked, reason=back.reason, detail=back.detail)
     units = abs(float(np.linalg.det(matrix[:3, :3])))  # volume of a normalized unit cube in the file
     expected = checked.solid.volume * units
-    found = StepChecked(checked, data, shape_volume(back), expected, polygon_gap=brep.polygon_gap * units)
+    found = StepChecked(checked, data, shape_volume(back.shape), expected, polygon_gap=back.polygon_gap * units)
     if not abs(found.volume - expected) <= VOLUME_TOLERANCE * expected + found.polygon_gap:
         return StepChecked(checked, volume=found.volume, solid_volume=expected, polygon_gap=found.polygon_gap,
                            reason="STEP volume differs",
@@ -164,21 +178,18 @@ def check_step(model: CADModel, *, denormalize: bool = False, transform: np.ndar
     return step_of_checked(model, checked, denormalize=denormalize, transform=transform, source=source)
 
 
-def brep_valid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> bool:
-    """The peers' Valid (HNC-CAD checks every Boolean with BRepCheck_Analyzer): the model's
-    B-rep builds, its STEP file reads back, and the analyzer passes the shape read."""
+def check_brep(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Brep:
+    """The peers' Valid (HNC-CAD checks every Boolean with BRepCheck_Analyzer), whatever the
+    mesh check says: the model's B-rep as its STEP file reads back when it builds, reads
+    back and the analyzer passes it, else why not (the reason and detail to count)."""
     brep = build_brep(model, source)
-    if not brep.valid:
-        return False
-    data = step_bytes(brep.shape, model.id)
-    back = None if data is None else read_step(data)
-    return back is not None and analyzer_valid(back)
+    return _read_back(brep, model.id, np.eye(4))[0] if brep.valid else brep
 
 
 def check_file(model: CADModel, *, fmt: str, denormalize: bool = False, transform: np.ndarray | None = None,
                source: LoopSource = LoopSource.AUTO) -> Checked | StepChecked:
-    """The part's verdict as a file of `fmt` (one of `mesh_export.EXPORT_FORMATS`), with
+    """The part's verdict as a file of `fmt` (one of `formats.names(Front.MESH)`), with
     the bytes to write when valid: `check_step` for STEP, else `validity.check_part`."""
-    if fmt == STEP_FORMAT:
+    if fmt == STEP:
         return check_step(model, denormalize=denormalize, transform=transform, source=source)
     return check_part(model, fmt=fmt, denormalize=denormalize, transform=transform, source=source)

@@ -1,8 +1,16 @@
 """Vector sketch loops kept as true curves (line, three-point arc, circle).
 
 Curves are polygonized only when a raster or a mesh is made, so exporters that
-understand arcs (STEP, later) can still have them. Polygons put a vertex at every
-quarter-turn of a circle or arc, so a polygon's bounding box equals the curve's.
+understand arcs (STEP, later) can still have them.
+
+Every circle and arc is polygonized on one angle grid: a circle's vertices lie at the
+angles k * 2 pi / n of the frame's x axis, an arc's at those of the same grid that lie
+inside it, plus its start. n is one count for every radius a frame holds (up to
+GRID_RADIUS), so a circle shared by two sketches whose frames map onto their faces at
+different scales (a hole and a slot whose arc is half of it) gets the same vertices in
+both, and the solids meeting on it share their faces instead of leaving slivers between
+two polygons. n is a multiple of 4, so every quarter-turn is a vertex and a polygon's
+bounding box equals the curve's.
 """
 
 from __future__ import annotations
@@ -21,9 +29,15 @@ Point = tuple[float, float]
 
 #: Largest distance between a curve and its polygon, in sketch-frame units (frame max side 1).
 CHORD_TOLERANCE = 5e-4
+#: The largest radius a frame holds a circle of (frame units): every circle and arc up to it
+#: is polygonized on the grid this radius needs for CHORD_TOLERANCE (72 vertices a turn).
+GRID_RADIUS = 0.5
 #: Endpoints closer than this (frame units) count as the same point when checking chains.
 JOIN_TOLERANCE = 1e-6
-_MIN_SEGMENTS, _MAX_SEGMENTS = 8, 256
+#: Most segments of one curve (a circle of a huge radius, a long shallow arc).
+_MAX_SEGMENTS = 256
+#: Grid angles closer than this (radians) to an arc's end are the end itself.
+_ANGLE_SLACK = 1e-9
 
 
 def _pt(p, name: str) -> Point:
@@ -33,29 +47,24 @@ def _pt(p, name: str) -> Point:
     return xy
 
 
-def _segments_for(radius: float, sweep: float) -> int:
-    """Segments so that the sagitta stays under CHORD_TOLERANCE."""
-    ratio = min(1.0, CHORD_TOLERANCE / max(radius, 1e-12))
+def _grid_size(radius: float, sweep: float = 2 * math.pi) -> int:
+    """Vertices a turn of the angle grid for a circle or an arc of `sweep` of this radius: a
+    multiple of 4 that keeps the sagitta under CHORD_TOLERANCE, the same for every radius up
+    to GRID_RADIUS, and no more than the curve's _MAX_SEGMENTS over its sweep."""
+    ratio = min(1.0, CHORD_TOLERANCE / max(radius, GRID_RADIUS))
     # acos(1 - r) rounds to 0 for a huge radius; its small-angle form sqrt(2 r) does not
     step = 2.0 * max(math.acos(1.0 - ratio), math.sqrt(2.0 * ratio))
-    turns = abs(sweep) / (2.0 * math.pi)
-    # count for this sweep, not a share of the full circle's: the cap on a whole circle's
-    # segments must not coarsen a shallow arc of a large radius past the tolerance
-    needed = max(math.ceil(abs(sweep) / step), math.ceil(_MIN_SEGMENTS * turns))
-    return max(1, min(_MAX_SEGMENTS, needed))
+    quarters = math.ceil(2.0 * math.pi / step / 4)
+    return 4 * min(quarters, math.floor(_MAX_SEGMENTS * 2.0 * math.pi / abs(sweep) / 4))
 
 
-def _arc_angles(a0: float, sweep: float, n: int) -> np.ndarray:
-    """n+1 angles from a0 to a0+sweep, with every multiple of pi/2 inside added."""
-    offsets = list(np.linspace(0.0, sweep, n + 1))
-    k0, k1 = sorted((a0, a0 + sweep))
-    quarters = [k * math.pi / 2 - a0
-                for k in range(math.ceil(k0 / (math.pi / 2)), math.floor(k1 / (math.pi / 2)) + 1)]
-    quarters = [q for q in quarters if 1e-9 < abs(q) < abs(sweep) - 1e-9]
-    # a quarter point replaces an even step that falls on it (no zero-length edges)
-    offsets = [o for o in offsets if all(abs(o - q) > 1e-9 for q in quarters)] + quarters
-    offsets.sort(key=abs)
-    return a0 + np.asarray(offsets)
+def _grid_angles(a0: float, sweep: float, n: int) -> np.ndarray:
+    """The angles k * 2 pi / n of the grid strictly inside the arc from a0 over `sweep` (more
+    than _ANGLE_SLACK from either end), in the arc's order, as `Circle.points` computes them."""
+    step = 2.0 * math.pi / n
+    lo, hi = sorted((a0, a0 + sweep))
+    k = np.arange(math.ceil((lo + _ANGLE_SLACK) / step), math.floor((hi - _ANGLE_SLACK) / step) + 1)
+    return (k[::-1] if sweep < 0 else k) % n * step
 
 
 @dataclass(frozen=True)
@@ -117,12 +126,11 @@ class Arc:
         return a0, ccw - 2 * math.pi
 
     def points(self) -> np.ndarray:
+        """Polyline from start to end on the angle grid, end excluded (the next curve starts there)."""
         c, r = self.circle()
         a0, sweep = self.sweep()
-        angles = _arc_angles(a0, sweep, _segments_for(r, sweep))[:-1]
-        pts = c + r * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        pts[0] = self.start
-        return pts
+        angles = _grid_angles(a0, sweep, _grid_size(r, sweep))
+        return np.vstack([[self.start], c + r * np.stack([np.cos(angles), np.sin(angles)], axis=1)])
 
     def reversed(self) -> "Arc":
         return Arc(self.end, self.mid, self.start)
@@ -144,9 +152,9 @@ class Circle:
         object.__setattr__(self, "radius", r)
 
     def points(self) -> np.ndarray:
-        n = _segments_for(self.radius, 2 * math.pi)
-        n = 4 * math.ceil(n / 4)
-        angles = np.arange(n) * (2 * math.pi / n)
+        """The vertices of the angle grid, counter-clockwise from the frame's x axis."""
+        n = _grid_size(self.radius)
+        angles = np.arange(n) * (2.0 * math.pi / n)
         return np.asarray(self.center) + self.radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
 
     def to_dict(self) -> dict:

@@ -121,3 +121,22 @@ def test_the_rule_names_an_unfilled_box_and_a_solid_in_pieces():
     apart = model_of((box((-1, -1, -1), (-0.5, 1, 1)), full_sketch()), (box((0.5, -1, -1), (1, 1, 1)), full_sketch()))
     assert PieceRule(True).solid_problem(build_solid(apart).manifold) == (PIECES, "2 pieces")
     assert PieceRule(False).solid_problem(build_solid(apart).manifold) is None
+
+
+def test_a_sketch_whose_spike_tip_the_solid_drops_is_not_fitted_rather_than_an_error():
+    # a retrieved training sketch (seed 3 of the fusion360 model): two arcs meet in a cusp at
+    # (0.075, 0); the solid builder's cleaning drops the cusp's tip, so the material stops short
+    # of the profile, and a box fitted to the material could not hold the profile
+    arc_spike = {"frame": [0.07500721490182097, 1.0], "profiles": [{"outer": [
+        {"type": "arc", "points": [[0.063756132666558, 0.04050834613686416],
+                                   [0.061100112438580254, 0.01795399207805015], [0.07500721490182095, 0.0]]},
+        {"type": "arc", "points": [[0.07500721490182095, 0.0], [0.02009812265945058, 0.05490909223705598],
+                                   [0.0, 0.1299163071388768]]},
+        {"type": "line", "points": [[0.0, 0.1299163071388768], [0.0, 1.0]]},
+        {"type": "line", "points": [[0.0, 1.0], [0.06743005449209304, 0.05717374241106532]]},
+        {"type": "arc", "points": [[0.06743005449209304, 0.05717374241106532],
+                                   [0.06680297756713922, 0.04857432278776452], [0.063756132666558, 0.04050834613686416]]}],
+        "holes": []}]}
+    sketch = Sketch.from_dict({**arc_spike, "raster": full_sketch().to_dict()["raster"]})
+    assert not fills_face(sketch)
+    assert fit_to_sketch(box((-1, -1, -1), (1, 1, 1)), sketch, 0.01) is None

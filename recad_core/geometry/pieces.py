@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 from manifold3d import Manifold, Mesh
 
+from ..errors import ValidationError
 from ..part.boxes import ExtrusionBox, Op
 from ..part.model import CADModel, Extrusion
 from ..part.sketch import Sketch
@@ -88,10 +89,11 @@ def fills_face(sketch: Sketch) -> bool:
     return _reaches_all_sides(material_bounds(sketch))
 
 
-def _cropped_sketch(sketch: Sketch, bounds: tuple[float, float, float, float]) -> Sketch:
+def _cropped_sketch(sketch: Sketch, bounds: tuple[float, float, float, float]) -> Sketch | None:
     """The sketch re-expressed on the part of its face that `bounds` covers: vector profiles
     moved (and scaled uniformly back to a frame of longer side 1), a raster cropped to the
-    pixels the material spans and resampled."""
+    pixels the material spans and resampled. None when the profiles reach past the material
+    (a spike whose tip the solid builder's cleaning drops), so they would leave the frame."""
     u0, v0, u1, v1 = bounds
     if sketch.profiles:
         w, h = sketch.frame
@@ -99,7 +101,10 @@ def _cropped_sketch(sketch: Sketch, bounds: tuple[float, float, float, float]) -
         side = max(dx, dy)
         moved = [p.transformed((1.0 / side, 1.0 / side), (-x0 / side, -y0 / side)) for p in sketch.profiles]
         hi = sketch.raster_hi.shape[0] if sketch.raster_hi is not None else None
-        return Sketch.from_profiles(moved, (dx / side, dy / side), hi)
+        try:
+            return Sketch.from_profiles(moved, (dx / side, dy / side), hi)
+        except ValidationError:  # the profiles leave the cropped frame
+            return None
     image = sketch.finest_raster
     n = image.shape[0]
     c0, c1 = int(round(u0 * n)), int(round(u1 * n))
@@ -117,8 +122,9 @@ def _reaches_all_sides(bounds: tuple[float, float, float, float]) -> bool:
 def fit_to_sketch(box: ExtrusionBox, sketch: Sketch, min_size: float) -> Extrusion | None:
     """The extrusion with its box shrunk on the face to the sketch's material (the height
     is kept) and the sketch re-expressed in it, so the box is the extrusion's true extent;
-    None when the sketch is empty, the fitted face is thinner than `min_size`, or a raster
-    crop still leaves a side after FIT_ROUNDS."""
+    None when the sketch is empty, the fitted face is thinner than `min_size`, its profiles
+    reach past its material (`_cropped_sketch`), or a raster crop still leaves a side after
+    FIT_ROUNDS."""
     for _ in range(FIT_ROUNDS + 1):
         section = unit_cross_section(sketch)
         if section.is_empty():
@@ -135,6 +141,8 @@ def fit_to_sketch(box: ExtrusionBox, sketch: Sketch, min_size: float) -> Extrusi
         if (hi - lo).min() < min_size:
             return None
         box, sketch = ExtrusionBox(tuple(lo), tuple(hi), box.direction, box.op), _cropped_sketch(sketch, bounds)
+        if sketch is None:
+            return None
     return None
 
 

@@ -22,7 +22,8 @@ Guidance = tuple[tuple[Direction, Op], ...]
 
 
 class Sampler(str, Enum):
-    """The diffusers scheduler that runs the reverse process (`diffusion.make_sampler`)."""
+    """The sampler that runs the reverse process (`schedulers.make`; each is diffusers'
+    scheduler of that name, step for step)."""
 
     PNDM = "pndm"
     DDPM = "ddpm"

@@ -58,12 +58,12 @@ def shoelace(poly: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
-def perfect_denoiser(x0: torch.Tensor, schedule):
+def perfect_denoiser(x0: np.ndarray, schedule):
     """The exact noise prediction when every sample is x0: eps = (x_t - sqrt(abar_t) x0) / sqrt(1 - abar_t)."""
     abar = schedule.alphas_cumprod
 
-    def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        a = abar[t].reshape(-1, *([1] * (x.dim() - 1)))
-        return (x - a.sqrt() * x0) / (1 - a).sqrt()
+    def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+        a = abar[np.asarray(t)].reshape(-1, *([1] * (x.ndim - 1)))
+        return ((x - np.sqrt(a) * x0) / np.sqrt(1 - a)).astype(np.float32)
 
     return eps

@@ -20,6 +20,7 @@ from recad_core.cli import main
 from recad_core.generation.networks.box_denoiser import BoxDenoiser
 from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
 from recad_core.generation.networks.sketch_vae import build_sketch_vae, encode_mean
+from recad_core.generation.networks.torch_networks import TorchNetworks
 from recad_core.generation.pipeline import RecadPipeline
 from recad_core.part.recad_json import dumps, load, save
 from recad_core.generation.retrieval import SketchRetrieval
@@ -67,7 +68,8 @@ def weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
     rasters = torch.as_tensor(np.stack([s.raster for s in found]).astype(np.float32))[:, None]
     latents = encode_mean(vae, rasters).reshape(len(found), -1)
     root = tmp_path_factory.mktemp("tiny") / "pipeline"
-    RecadPipeline(vae, boxes, sketches, SketchRetrieval(latents, [s.to_dict() for s in found])).save_pretrained(root)
+    RecadPipeline(TorchNetworks(vae, boxes, sketches),
+                  SketchRetrieval(latents, [s.to_dict() for s in found])).save_pretrained(root)
     return root
 
 

@@ -13,11 +13,13 @@ import torch
 from recad_core.generation import bundled
 from recad_core.generation import encoding as enc
 from recad_core.part.boxes import Direction, Op
-from recad_core.generation.diffusion import load_schedule, make_sampler, sample, train_scheduler
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.generation.networks.box_denoiser import BoxDenoiser
 from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
 from recad_core.generation.networks.sketch_vae import build_sketch_vae, decode_raster, encode_mean
+from recad_core.generation.networks.torch_networks import TorchNetworks
+from recad_core.generation.sampling import sample
+from recad_core.generation.schedulers import TRAIN_CONFIG, Schedule, make, read_schedule
 from recad_core.part.model import Normalization
 from recad_core.options import Conditioning, Mode, Sampler, Sampling, parse_guidance
 from recad_core.geometry.pieces import piece_count
@@ -51,7 +53,7 @@ def pipeline():
     rasters = np.stack([e.sketch.raster for m in train for e in m.extrusions])
     latents = encode_mean(vae, torch.as_tensor(rasters, dtype=torch.float32)[:, None]).reshape(len(rasters), -1)
     retrieval = SketchRetrieval(latents, [e.sketch.to_dict() for m in train for e in m.extrusions])
-    return RecadPipeline(vae, boxes, sketches, retrieval)
+    return RecadPipeline(TorchNetworks(vae, boxes, sketches), retrieval)
 
 
 def test_the_networks_map_shapes_as_the_paper_says():
@@ -95,16 +97,17 @@ def outcome(drawn) -> str:
 def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
     pipeline.save_pretrained(tmp_path / "p")
     again = RecadPipeline.from_pretrained(tmp_path / "p")
-    for mine, theirs in ((pipeline.vae, again.vae), (pipeline.box_denoiser, again.box_denoiser),
-                         (pipeline.sketch_denoiser, again.sketch_denoiser)):
-        for (name, p), q in zip(mine.state_dict().items(), theirs.state_dict().values()):
-            assert torch.equal(p, q), name
-    assert torch.equal(pipeline.retrieval.latents, again.retrieval.latents)
+    for part in ("vae", "box_denoiser", "sketch_denoiser"):
+        mine, theirs = getattr(pipeline.networks, part).state_dict(), getattr(again.networks, part).state_dict()
+        assert list(mine) == list(theirs), part
+        for name in mine:
+            assert torch.equal(mine[name], theirs[name]), name
+    assert np.array_equal(pipeline.retrieval.latents, again.retrieval.latents)
     fast = Sampling(steps=2)
     first = [outcome(d) for d in pipeline.generate(count=3, seed=2, sampling=fast)]
     assert any(d.model for d in pipeline.generate(count=3, seed=2, sampling=fast))
     assert first == [outcome(d) for d in again.generate(count=3, seed=2, sampling=fast)]
-    assert torch.equal(again.schedule.alphas_cumprod, pipeline.schedule.alphas_cumprod)
+    assert np.array_equal(again.schedule.alphas_cumprod, pipeline.schedule.alphas_cumprod)
 
 
 def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path):
@@ -138,18 +141,19 @@ def test_a_model_does_not_depend_on_the_batch_it_shares(pipeline):
 
 
 def test_sampling_with_everything_known_returns_the_known_values():
-    known = torch.randn(2, 3, 6)
-    out = sample(lambda x, t: torch.zeros_like(x), known.shape, [torch.Generator().manual_seed(i) for i in range(2)],
-                 kind="pndm", steps=3, schedule=train_scheduler(), known=known,
-                 known_mask=torch.ones(2, 3, 1, dtype=torch.bool))
-    assert torch.equal(out, known)
+    known = np.random.default_rng(0).standard_normal((2, 3, 6)).astype(np.float32)
+    out = sample(lambda x, t: np.zeros_like(x), known.shape, [np.random.default_rng(i) for i in range(2)],
+                 kind="pndm", steps=3, schedule=Schedule.from_config(TRAIN_CONFIG), known=known,
+                 known_mask=np.ones((2, 3, 1), bool))
+    assert np.array_equal(out, known)
 
 
 def test_samplers_refuse_unknown_kinds_and_zero_steps():
-    with pytest.raises(ValueError, match="unknown sampler"):
-        make_sampler("euler", 10, train_scheduler())
-    with pytest.raises(ValueError, match="at least 1"):
-        make_sampler("pndm", 0, train_scheduler())
+    schedule = Schedule.from_config(TRAIN_CONFIG)
+    with pytest.raises(ValidationError, match="unknown sampler"):
+        make("euler", 10, schedule)
+    with pytest.raises(ValidationError, match="must be 1 to"):
+        make("pndm", 0, schedule)
 
 
 def test_padding_copies_extrusions_and_keeps_every_one():
@@ -243,7 +247,7 @@ def test_a_saved_pipeline_has_an_index_and_its_noise_schedule(pipeline, tmp_path
     config["beta_schedule"] = "linear"
     (tmp_path / "p" / "scheduler" / "scheduler_config.json").write_text(json.dumps(config))
     other = RecadPipeline.from_pretrained(tmp_path / "p")
-    assert other.schedule.config.beta_schedule == "linear"
+    assert other.schedule.config["beta_schedule"] == "linear"
     fast = Sampling(steps=2, mode="contour")
     assert ([outcome(d) for d in other.generate(count=4, seed=1, sampling=fast)]
             != [outcome(d) for d in pipeline.generate(count=4, seed=1, sampling=fast)])
@@ -285,7 +289,7 @@ def test_each_installed_bundled_model_describes_itself(name):
     index = json.loads((root / INDEX_FILE).read_text())
     assert index["n_max"] == json.loads((root / "box_denoiser" / "config.json").read_text())["n_max"]
     assert all((root / folder).is_dir() for folder in index["components"].values())
-    assert load_schedule(root / index["components"]["scheduler"]).config.num_train_timesteps == 1000
+    assert read_schedule(root / index["components"]["scheduler"]).num_train_timesteps == 1000
 
 
 class ApartLayout(torch.nn.Module):
@@ -295,12 +299,11 @@ class ApartLayout(torch.nn.Module):
         super().__init__()
         self.config = config
         x = np.linspace(-1, 1, 2 * config.n_max)
-        layout = torch.tensor([[x[2 * k], -0.1, -0.1, x[2 * k + 1], 0.1, 0.1] for k in range(config.n_max)],
-                              dtype=torch.float32)
+        layout = np.array([[x[2 * k], -0.1, -0.1, x[2 * k + 1], 0.1, 0.1] for k in range(config.n_max)], np.float32)
         self.eps = perfect_denoiser(layout, schedule)
 
     def forward(self, coords, guide, timestep):
-        return self.eps(coords, timestep)
+        return torch.from_numpy(self.eps(coords.numpy(), timestep.numpy()))
 
 
 def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
@@ -308,16 +311,17 @@ def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
     even when the denoiser lays them out apart; the padding copies and the cuts are free."""
     from recad_core.geometry.pieces import union_groups
 
-    apart = RecadPipeline(pipeline.vae, ApartLayout(pipeline.schedule, pipeline.box_denoiser.config), pipeline.sketch_denoiser,
-                          pipeline.retrieval, schedule=pipeline.schedule)
+    nets = pipeline.networks
+    apart = RecadPipeline(TorchNetworks(nets.vae, ApartLayout(pipeline.schedule, nets.box_denoiser.config),
+                                        nets.sketch_denoiser), pipeline.retrieval, schedule=pipeline.schedule)
     items = [(Direction.Z, Op.UNION), (Direction.X, Op.UNION), (Direction.Y, Op.UNION), (Direction.Z, Op.SUBTRACT)]
     sources = [[int(i) for i in np.random.default_rng(b).permutation(4)] for b in range(8)]
-    guide = torch.as_tensor(np.array([[enc.guidance_vector(*items[i]) for i in src] for src in sources]))
-    generators = [torch.Generator().manual_seed(b) for b in range(8)]
+    guide = np.array([[enc.guidance_vector(*items[i]) for i in src] for src in sources], np.float32)
 
     def union_group_counts(connect: float) -> set[int]:
-        coords = apart._sample_coords(guide, sources, Sampling(steps=5, connect=connect), generators).numpy()
-        return {len(union_groups([enc.decode_box(c, g, 1e-3) for c, g in zip(coords[b], guide[b].numpy())]))
+        rngs = [np.random.default_rng(b) for b in range(8)]
+        coords = apart._sample_coords(guide, sources, Sampling(steps=5, connect=connect), rngs)
+        return {len(union_groups([enc.decode_box(c, g, 1e-3) for c, g in zip(coords[b], guide[b])]))
                 for b in range(8)}
 
     assert union_group_counts(0.0) == {3}
@@ -363,10 +367,9 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
     two_strips = np.zeros((32, 32), bool)
     two_strips[:, :8] = two_strips[:, 24:] = True
     # the two-strip sketch is the nearest to every latent, the full one the next
-    retrieval = SketchRetrieval(torch.stack([torch.zeros(48), torch.full((48,), 1e3)]),
+    retrieval = SketchRetrieval(np.stack([np.zeros(48), np.full(48, 1e3)]),
                                 [Sketch(two_strips).to_dict(), Sketch(np.ones((32, 32), bool)).to_dict()])
-    database = RecadPipeline(pipeline.vae, pipeline.box_denoiser, pipeline.sketch_denoiser, retrieval,
-                             schedule=pipeline.schedule)
+    database = RecadPipeline(pipeline.networks, retrieval, schedule=pipeline.schedule)
     guidance = parse_guidance("z:union")
     for connect, pieces, near in ((0.0, 2, None), (1.0, 1, [0])):
         made = [g.model for g in database.generate(count=6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
@@ -378,7 +381,7 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
 def test_in_contour_mode_the_near_sketches_are_the_training_latents_decoded(pipeline):
     """A contour-mode part stays made of decoded rasters; retrieval takes the database's own sketches."""
     indices = [3, 0]
-    decoded = decode_raster(pipeline.vae, pipeline.retrieval.latents[indices].reshape(2, 3, 4, 4)).numpy()
+    decoded = pipeline.networks.decode(pipeline.retrieval.latents[indices].reshape(2, 3, 4, 4))
     contour = pipeline.near_sketches(indices, Mode.CONTOUR)
     assert [s.raster.tolist() for s in contour] == [r.tolist() for r in decoded if r.any()]
     assert pipeline.near_sketches(indices, Mode.RETRIEVAL) == [pipeline.retrieval.sketch(i) for i in indices]

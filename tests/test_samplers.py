@@ -7,12 +7,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
-import torch
 
 from recad_core.evaluation.bench import BASELINE, within_spread
 from recad_core.cli import main
-from recad_core.generation.diffusion import load_schedule, make_sampler, sample, save_schedule, steer, train_scheduler
+from recad_core.generation.sampling import sample, steer
+from recad_core.generation.schedulers import TRAIN_CONFIG, DPMSolverPP, Schedule, make, read_schedule, write_schedule
 from recad_core.options import Conditioning, Sampler, Sampling
 from recad_core.generation.pipeline import RecadPipeline
 from recad_core.part.recad_json import dumps, save
@@ -33,93 +34,96 @@ def bundled() -> RecadPipeline:
     return RecadPipeline.from_pretrained()
 
 
-def generators(n: int, seed: int) -> list[torch.Generator]:
-    return [torch.Generator().manual_seed(seed + i) for i in range(n)]
+def generators(n: int, seed: int) -> list[np.random.Generator]:
+    return [np.random.default_rng(seed + i) for i in range(n)]
+
+
+def train_schedule() -> Schedule:
+    return Schedule.from_config(TRAIN_CONFIG)
 
 
 @pytest.mark.parametrize("kind", EVERY)
 @pytest.mark.parametrize("steps", [1, STEPS, 25])
 def test_every_sampler_visits_the_steps_asked_for_on_the_given_schedule(kind: Sampler, steps: int):
-    schedule = train_scheduler()
-    short = type(schedule).from_config(schedule.config, num_train_timesteps=400)  # a schedule saved by another run
+    schedule = train_schedule()
+    short = Schedule.from_config({**TRAIN_CONFIG, "num_train_timesteps": 400})  # a schedule saved by another run
     for given in (schedule, short):
-        timesteps = [int(t) for t in make_sampler(kind, steps, given).timesteps]
+        timesteps = [int(t) for t in make(kind, steps, given).timesteps]
         assert len(set(timesteps)) == steps  # PNDM's warm-up evaluates one of them twice
-        assert all(0 <= t < given.config.num_train_timesteps for t in timesteps)
+        assert all(0 <= t < given.num_train_timesteps for t in timesteps)
         assert timesteps == sorted(timesteps, reverse=True)
 
 
 @pytest.mark.parametrize("kind", EVERY)
 def test_a_schedule_gives_the_same_steps_before_and_after_it_is_saved(kind: Sampler, tmp_path):
-    schedule = train_scheduler()
-    save_schedule(schedule, tmp_path)
-    loaded = load_schedule(tmp_path)
-    assert torch.equal(make_sampler(kind, STEPS, schedule).timesteps, make_sampler(kind, STEPS, loaded).timesteps)
+    schedule = train_schedule()
+    write_schedule(schedule, tmp_path)
+    loaded = read_schedule(tmp_path)
+    assert np.array_equal(make(kind, STEPS, schedule).timesteps, make(kind, STEPS, loaded).timesteps)
+    assert np.array_equal(schedule.alphas_cumprod, loaded.alphas_cumprod)
 
 
 def test_dpmsolver_is_the_multistep_data_prediction_solver():
-    sampler = make_sampler(Sampler.DPMSOLVER, STEPS, train_scheduler())
-    assert type(sampler).__name__ == "DPMSolverMultistepScheduler"
-    assert sampler.config.algorithm_type == "dpmsolver++"
+    assert isinstance(make(Sampler.DPMSOLVER, STEPS, train_schedule()), DPMSolverPP)
 
 
 def last_noise(schedule) -> float:
     """Four standard deviations of the noise the schedule's first step leaves: PNDM ends there,
     the others at the data itself."""
-    return 4 * float((1 - schedule.alphas_cumprod[0]).sqrt())
+    return 4 * float(np.sqrt(1 - schedule.alphas_cumprod[0]))
 
 
 @pytest.mark.parametrize("kind", EVERY)
 def test_every_sampler_lands_on_the_data_a_perfect_denoiser_describes(kind: Sampler):
-    schedule = train_scheduler()
-    x0 = torch.linspace(-1, 1, 2 * 3 * 6).reshape(2, 3, 6)
+    schedule = train_schedule()
+    x0 = np.linspace(-1, 1, 2 * 3 * 6, dtype=np.float32).reshape(2, 3, 6)
     out = sample(perfect_denoiser(x0, schedule), x0.shape, generators(2, 0), kind=kind, steps=STEPS,
                  schedule=schedule)
-    torch.testing.assert_close(out, x0, rtol=0, atol=last_noise(schedule))
+    np.testing.assert_allclose(out, x0, rtol=0, atol=last_noise(schedule))
 
 
 @pytest.mark.parametrize("kind", EVERY)
 def test_every_sampler_steered_to_other_data_lands_on_them(kind: Sampler):
     """`steer` replaces each step's predicted clean sample, whatever the denoiser thinks."""
-    schedule = train_scheduler()
-    x0 = torch.linspace(-1, 1, 2 * 3 * 6).reshape(2, 3, 6)
+    schedule = train_schedule()
+    x0 = np.linspace(-1, 1, 2 * 3 * 6, dtype=np.float32).reshape(2, 3, 6)
     believed = perfect_denoiser(x0, schedule)
 
     def steered(x, t):
-        return steer(believed(x, t), x, t, schedule, lambda predicted: predicted.flip(-1))
+        return steer(believed(x, t), x, t, schedule, lambda predicted: predicted[..., ::-1])
 
     out = sample(steered, x0.shape, generators(2, 0), kind=kind, steps=STEPS, schedule=schedule)
-    torch.testing.assert_close(out, x0.flip(-1), rtol=0, atol=last_noise(schedule))
+    np.testing.assert_allclose(out, x0[..., ::-1], rtol=0, atol=last_noise(schedule))
 
 
 @pytest.mark.parametrize("kind", EVERY)
 def test_every_sampler_completes_with_the_given_slots_exactly_as_given(kind: Sampler):
-    schedule = train_scheduler()
-    x0 = torch.linspace(-1, 1, 2 * 3 * 6).reshape(2, 3, 6)
-    known = torch.randn(2, 3, 6, generator=torch.Generator().manual_seed(9))
-    mask = torch.tensor([True, False, True]).reshape(1, 3, 1)
+    schedule = train_schedule()
+    x0 = np.linspace(-1, 1, 2 * 3 * 6, dtype=np.float32).reshape(2, 3, 6)
+    known = np.random.default_rng(9).standard_normal((2, 3, 6)).astype(np.float32)
+    mask = np.array([True, False, True]).reshape(1, 3, 1)
     out = sample(perfect_denoiser(x0, schedule), x0.shape, generators(2, 0), kind=kind, steps=STEPS,
                  schedule=schedule, known=known, known_mask=mask)
-    assert torch.equal(out[:, [0, 2]], known[:, [0, 2]])
-    torch.testing.assert_close(out[:, 1], x0[:, 1], rtol=0, atol=last_noise(schedule))
+    assert np.array_equal(out[:, [0, 2]], known[:, [0, 2]])
+    np.testing.assert_allclose(out[:, 1], x0[:, 1], rtol=0, atol=last_noise(schedule))
 
 
 @pytest.mark.parametrize("kind", EVERY)
 def test_every_sampler_gives_the_same_sample_for_the_same_generators(kind: Sampler):
-    schedule = train_scheduler()
+    schedule = train_schedule()
 
     def denoiser(x, t):  # not the data's noise, so the samplers' paths are not trivial
         return 0.5 * x
 
-    def run(seed: int) -> torch.Tensor:
+    def run(seed: int) -> np.ndarray:
         return sample(denoiser, (3, 4, 6), generators(3, seed), kind=kind, steps=STEPS, schedule=schedule)
 
-    assert torch.equal(run(1), run(1))
-    assert not torch.allclose(run(1), run(2))
+    assert np.array_equal(run(1), run(1))
+    assert not np.allclose(run(1), run(2))
 
 
 def texts(generated) -> list[str]:
-    return [dumps(g.model) if g.model is not None else g.reason for g in generated]
+    return [dumps(g.model) if g.model is not None else g.candidate.reason for g in generated]
 
 
 @pytest.mark.parametrize("kind", EVERY)
@@ -129,7 +133,7 @@ def test_the_bundled_model_gives_the_same_valid_parts_for_a_seed_with_every_samp
     assert texts(first) == texts(bundled.generate(count=8, seed=3, sampling=sampling))
     assert texts(first) != texts(bundled.generate(count=8, seed=4, sampling=sampling))
     valid = sum(g.model is not None and check_part(g.model).valid for g in first)
-    assert valid >= 6, [g.reason for g in first]
+    assert valid >= 6, [g.candidate.reason for g in first]
 
 
 @pytest.mark.parametrize("kind", EVERY)

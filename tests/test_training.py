@@ -327,7 +327,7 @@ def test_the_stages_together_make_a_pipeline_folder_that_loads(data_dir: Path, v
     assert index["n_max"] == 6 and set(index["components"]) == {"vae", "box_denoiser", "sketch_denoiser",
                                                                   "scheduler", "retrieval"}
     pipeline = RecadPipeline.from_pretrained(out)
-    assert torch.equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod)
+    assert np.array_equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod.numpy())
     assert len(pipeline.generate(count=2, sampling=Sampling(steps=2))) == 2
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import torch
 from manifold3d import Manifold
 
 from ..geometry.pieces import gaps_between, piece_count, touch_groups, touching
@@ -59,25 +58,39 @@ def _bridges(lo: np.ndarray, hi: np.ndarray, unions: np.ndarray, margin: float) 
     return pairs
 
 
-def pull_together(x0: torch.Tensor, unions: torch.Tensor, movable: torch.Tensor, *, strength: float,
-                  margin: float = MARGIN) -> torch.Tensor:
+def _split_max(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d max(a, b) / da and / db: 1 to the larger, 0 to the smaller, half each on a tie."""
+    return np.where(a > b, 1.0, np.where(a == b, 0.5, 0.0)), np.where(b > a, 1.0, np.where(a == b, 0.5, 0.0))
+
+
+def pull_together(x0: np.ndarray, unions: np.ndarray, movable: np.ndarray, *, strength: float,
+                  margin: float = MARGIN) -> np.ndarray:
     """Predicted clean boxes x0 (B, N, 6: min and max corners, either order) with the faces
     across each bridging gap of each sample's union slots (`unions`, (B, N) bool) moved
-    `strength` of the way to an overlap of `margin`, on the `movable` (B, N) slots only."""
-    with torch.enable_grad():  # samplers run under no_grad
-        coords = x0.detach().clone().requires_grad_(True)
-        lo = torch.minimum(coords[..., :3], coords[..., 3:])
-        hi = torch.maximum(coords[..., :3], coords[..., 3:])
-        lo_np, hi_np = lo.detach().numpy(), hi.detach().numpy()
-        energy = coords.new_zeros(())
-        for b in range(x0.shape[0]):
-            for i, j in _bridges(lo_np[b], hi_np[b], unions[b].numpy(), margin):
-                gap = torch.maximum(lo[b, i], lo[b, j]) - torch.minimum(hi[b, i], hi[b, j])
-                energy = energy + 0.25 * (torch.relu(gap + margin) ** 2).sum()  # each face moves half
-        if not energy.requires_grad:
-            return x0
-        (grad,) = torch.autograd.grad(energy, coords)
-    return x0 - strength * grad * movable[..., None].to(x0.dtype)
+    `strength` of the way to an overlap of `margin`, on the `movable` (B, N) slots only: one
+    gradient step on the energy 1/4 sum relu(gap + margin)^2 over the bridged pairs' axes
+    (each face moves half the way)."""
+    a, b = x0[..., :3].astype(np.float64), x0[..., 3:].astype(np.float64)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    d_lo, d_hi = np.zeros_like(lo), np.zeros_like(hi)
+    bridged = False
+    for s in range(x0.shape[0]):
+        for i, j in _bridges(lo[s], hi[s], unions[s], margin):
+            bridged = True
+            gap = np.maximum(lo[s, i], lo[s, j]) - np.minimum(hi[s, i], hi[s, j])
+            pull = 0.5 * np.maximum(gap + margin, 0.0)  # d energy / d gap, per axis
+            to_i, to_j = _split_max(lo[s, i], lo[s, j])
+            d_lo[s, i] += pull * to_i
+            d_lo[s, j] += pull * to_j
+            to_i, to_j = _split_max(-hi[s, i], -hi[s, j])  # min(hi_i, hi_j) = -max(-hi_i, -hi_j)
+            d_hi[s, i] -= pull * to_i
+            d_hi[s, j] -= pull * to_j
+    if not bridged:
+        return x0
+    a_is_lo, b_is_lo = _split_max(-a, -b)
+    a_is_hi, b_is_hi = _split_max(a, b)
+    grad = np.concatenate([d_lo * a_is_lo + d_hi * a_is_hi, d_lo * b_is_lo + d_hi * b_is_hi], axis=-1)
+    return (x0 - strength * grad * movable[..., None]).astype(x0.dtype)
 
 
 def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]]) -> tuple[CADModel, Solid]:

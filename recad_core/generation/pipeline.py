@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
@@ -41,10 +40,12 @@ from ..part.sketch import Sketch
 from . import encoding as enc
 from .assembly import SOURCE, Generated, SampledSet, assemble, take_slots
 from .bundled import INDEX_FILE, installed_folder
+from .backend import Networks
 from .connect import SKETCH_CHOICES, pull_together
-from .diffusion import load_schedule, sample, save_schedule, steer, train_scheduler
 from .judge import Verdict
 from .retrieval import SketchRetrieval
+from .sampling import sample, steer
+from .schedulers import TRAIN_CONFIG, Schedule, read_schedule, write_schedule
 
 #: The version of the layout a saved pipeline's index (bundled.INDEX_FILE) describes.
 FORMAT = "recad-pipeline"
@@ -88,18 +89,6 @@ def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
     return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
 
 
-def _load_part(cls, folder: Path):
-    if not (folder / "config.json").is_file():
-        raise RecadFileError(f"{folder}: missing config.json (not a trained RECAD component)")
-    try:
-        return cls.from_pretrained(str(folder), use_safetensors=True, low_cpu_mem_usage=False)
-    # diffusers raises OSError for missing, unreadable or corrupt files and configs, the
-    # constructors ValueError / TypeError for bad config values, torch RuntimeError for tensors
-    # of the wrong shape
-    except (OSError, ValueError, TypeError, RuntimeError) as exc:
-        raise RecadFileError(f"{folder}: cannot load weights ({type(exc).__name__}: {exc})") from None
-
-
 def write_index(root: str | Path, n_max: int) -> None:
     """The index that makes `root` a pipeline folder `from_pretrained` accepts."""
     index = {"format": FORMAT, "version": FORMAT_VERSION, "n_max": int(n_max), "components": COMPONENTS}
@@ -138,20 +127,17 @@ def read_index(root: Path) -> tuple[dict[str, Path], int]:
 
 
 class RecadPipeline:
-    def __init__(self, vae, box_denoiser, sketch_denoiser, retrieval: SketchRetrieval, *, schedule=None,
-                 device: str = defaults.DEVICE):
-        """`schedule` is the diffusers DDPMScheduler the denoisers were trained on (default:
-        the schedule of new training runs, `diffusion.train_scheduler()`)."""
-        self.vae = vae.to(device).eval()
-        self.box_denoiser = box_denoiser.to(device).eval()
-        self.sketch_denoiser = sketch_denoiser.to(device).eval()
+    def __init__(self, networks: Networks, retrieval: SketchRetrieval, *, schedule: Schedule | None = None):
+        """`schedule` is the noise schedule the denoisers were trained on (default: the
+        schedule of new training runs, `schedulers.TRAIN_CONFIG`)."""
+        self.networks = networks
         self.retrieval = retrieval
-        self.schedule = schedule if schedule is not None else train_scheduler()
-        self.device = device
-        #: Seconds spent per stage ("boxes", "sketches", "decode") by generate(), summed over calls.
+        self.schedule = schedule if schedule is not None else Schedule.from_config(TRAIN_CONFIG)
+        self.device = networks.device
+        #: Seconds spent per stage (`STAGES`) by generate(), summed over calls.
         self.timings: Counter = Counter()
-        self.n_max = int(box_denoiser.config.n_max)
-        hist = box_denoiser.config.guidance_histogram or []
+        self.n_max = networks.n_max
+        hist = networks.guidance_histogram
         self._guidance_sets = [[(Direction(d), Op(o)) for d, o in items] for _, items in hist]
         counts = np.array([c for c, _ in hist], float)
         self._guidance_p = counts / counts.sum() if len(counts) else counts
@@ -161,30 +147,26 @@ class RecadPipeline:
     @classmethod
     def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE) -> "RecadPipeline":
         """Load a saved pipeline; with no path, the default bundled model (`defaults.MODEL`; no network)."""
-        from diffusers import AutoencoderKL
-
-        from .networks.box_denoiser import BoxDenoiser
-        from .networks.sketch_denoiser import SketchDenoiser
+        from .networks.torch_networks import TorchNetworks
 
         root = Path(path) if path is not None else installed_folder(defaults.MODEL)
         if not root.is_dir():
             raise RecadFileError(f"{root}: no such pipeline folder")
         folders, n_max = read_index(root)
-        box_denoiser = _load_part(BoxDenoiser, folders["box_denoiser"])
-        if int(box_denoiser.config.n_max) != n_max:
+        networks = TorchNetworks.load(vae=folders["vae"], box_denoiser=folders["box_denoiser"],
+                                      sketch_denoiser=folders["sketch_denoiser"], device=device)
+        if networks.n_max != n_max:
             raise RecadFileError(f"{root / INDEX_FILE}: n_max {n_max}, but the box denoiser has "
-                                 f"{box_denoiser.config.n_max} slots")
-        return cls(_load_part(AutoencoderKL, folders["vae"]), box_denoiser,
-                   _load_part(SketchDenoiser, folders["sketch_denoiser"]), SketchRetrieval.load(folders["retrieval"]),
-                   schedule=load_schedule(folders["scheduler"]), device=device)
+                                 f"{networks.n_max} slots")
+        return cls(networks, SketchRetrieval.load(folders["retrieval"]), schedule=read_schedule(folders["scheduler"]))
 
     def save_pretrained(self, path: str | Path) -> None:
         """Every component, then the index (so a half-written folder does not load)."""
         root = Path(path)
-        self.vae.save_pretrained(str(root / COMPONENTS["vae"]))
-        self.box_denoiser.save_pretrained(str(root / COMPONENTS["box_denoiser"]))
-        self.sketch_denoiser.save_pretrained(str(root / COMPONENTS["sketch_denoiser"]))
-        save_schedule(self.schedule, root / COMPONENTS["scheduler"])
+        self.networks.save_pretrained(**{name: root / COMPONENTS[name]
+                                         for name in ("vae", "box_denoiser", "sketch_denoiser")})
+        (root / COMPONENTS["scheduler"]).mkdir(parents=True, exist_ok=True)
+        write_schedule(self.schedule, root / COMPONENTS["scheduler"])
         self.retrieval.save(root / COMPONENTS["retrieval"])
         write_index(root, self.n_max)
 
@@ -205,72 +187,62 @@ class RecadPipeline:
         p = self._guidance_p[ok] / self._guidance_p[ok].sum()
         return list(self._guidance_sets[ok[int(rng.choice(len(ok), p=p))]])
 
-    def _sample_coords(self, guide: torch.Tensor, sources: list[list[int]], sampling: Sampling,
-                       generators: list[torch.Generator], *, known: torch.Tensor | None = None,
-                       mask: torch.Tensor | None = None, n_given: int = 0) -> torch.Tensor:
+    def _sample_coords(self, guide: np.ndarray, sources: list[list[int]], sampling: Sampling,
+                       rngs: list[np.random.Generator], *, known: np.ndarray | None = None,
+                       mask: np.ndarray | None = None, n_given: int = 0) -> np.ndarray:
         """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
-        `assembly.assemble` takes of the boxes predicted so far (`take_slots`), and each given item's
-        first slot, are pulled into contact as they are denoised."""
-        guides = guide.numpy()
-        movable = ~mask[..., 0] if mask is not None else torch.ones(guide.shape[:2], dtype=torch.bool)
-
-        is_union = guides[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
+        `assembly.assemble` takes of the boxes predicted so far (`take_slots`), and each given
+        item's first slot, are pulled into contact as they are denoised."""
+        movable = ~mask[..., 0] if mask is not None else np.ones(guide.shape[:2], bool)
+        is_union = guide[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
         # a set with one union item has nothing to pull together
         several = [len({i for slot, i in enumerate(src) if is_union[b, slot]}) > 1 for b, src in enumerate(sources)]
 
-        def unions(x0: torch.Tensor) -> torch.Tensor:
-            taken = torch.zeros(guide.shape[:2], dtype=torch.bool)
+        def unions(x0: np.ndarray) -> np.ndarray:
+            taken = np.zeros(guide.shape[:2], bool)
             for b, source in enumerate(sources):
                 if not several[b]:
                     continue
                 slots = [source.index(i) for i in range(n_given)]
-                slots += [slot for slot, _ in take_slots(x0[b].numpy(), guides[b], source, n_given, lambda s: s)]
+                slots += [slot for slot, _ in take_slots(x0[b], guide[b], source, n_given, lambda s: s)]
                 for slot in slots:
                     taken[b, slot] = bool(is_union[b, slot])
             return taken
 
-        def connected(x0):
+        def connected(x0: np.ndarray) -> np.ndarray:
             return pull_together(x0, unions(x0), movable, strength=sampling.connect)
 
-        def eps(x, t):
-            e = self.box_denoiser(x.to(self.device), guide.to(self.device), t.to(self.device)).cpu()
+        def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+            e = self.networks.box_eps(x, guide, t)
             return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
 
-        coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), generators, kind=sampling.sampler,
+        coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler,
                         steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
         if sampling.connect == 0:
             return coords
         return pull_together(coords, unions(coords), movable, strength=1.0)
 
-    def _sample_latents(self, boxes: torch.Tensor, sampling: Sampling, generators: list[torch.Generator], *,
-                        known: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
-        def eps(x, t):
-            return self.sketch_denoiser(x.to(self.device), boxes.to(self.device), t.to(self.device)).cpu()
+    def _sample_latents(self, boxes: np.ndarray, sampling: Sampling, rngs: list[np.random.Generator], *,
+                        known: np.ndarray | None = None, mask: np.ndarray | None = None) -> np.ndarray:
+        def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+            return self.networks.sketch_eps(x, boxes, t)
 
-        scale = float(self.sketch_denoiser.config.latent_scale)
+        scale = np.float32(self.networks.latent_scale)
         shape = (boxes.shape[0], self.n_max, 3, 4, 4)
         known = None if known is None else known / scale
-        return sample(eps, shape, generators, kind=sampling.sampler, steps=sampling.steps, schedule=self.schedule,
+        return sample(eps, shape, rngs, kind=sampling.sampler, steps=sampling.steps, schedule=self.schedule,
                       known=known, known_mask=mask) * scale
 
-    @torch.no_grad()
-    def encode_sketches(self, rasters: np.ndarray) -> torch.Tensor:
+    def encode_sketches(self, rasters: np.ndarray) -> np.ndarray:
         """VAE posterior means (K, 3, 4, 4) of boolean rasters (K, 32, 32)."""
-        from .networks.sketch_vae import encode_mean
+        return self.networks.encode(rasters)
 
-        x = torch.as_tensor(np.asarray(rasters, np.float32))[:, None].to(self.device)
-        return encode_mean(self.vae, x).cpu()
-
-    @torch.no_grad()
-    def decode_sketches(self, latents: torch.Tensor, mode: Mode) -> list[Sketch | None]:
+    def decode_sketches(self, latents: np.ndarray, mode: Mode) -> list[Sketch | None]:
         """Sketches of latents (K, 3, 4, 4): the nearest training sketch, or the decoded raster
         (None where it is empty)."""
         if Mode(mode) is Mode.RETRIEVAL:
             return [self.retrieval.sketch(int(i)) for i in self.retrieval.nearest(latents)[:, 0]]
-        from .networks.sketch_vae import decode_raster
-
-        rasters = decode_raster(self.vae, latents.to(self.device)).cpu().numpy()
-        return [Sketch(r) if r.any() else None for r in rasters]
+        return [Sketch(r) if r.any() else None for r in self.networks.decode(latents)]
 
     # --- generation ---------------------------------------------------------------------
 
@@ -353,7 +325,7 @@ class RecadPipeline:
         return items + extra[: len(drawn) - len(fixed)]  # the new ones: at least one
 
     def _slots(self, rngs: list[np.random.Generator], sampling: Sampling, conditioning: Conditioning,
-               given: tuple[ExtrusionBox, ...]) -> tuple[list[list[int]], torch.Tensor, np.ndarray, np.ndarray]:
+               given: tuple[ExtrusionBox, ...]) -> tuple[list[list[int]], np.ndarray, np.ndarray, np.ndarray]:
         """Each model's slots: the item each slot stands for (padded by duplication), the
         slots' guidance (B, N, 5), and the coordinates (B, N, 6) of the slots whose box is
         given, with their mask (B, N)."""
@@ -370,7 +342,7 @@ class RecadPipeline:
                 if i < len(given):
                     known_coords[b, slot] = enc.box_coords(given[i])
                     known[b, slot] = True
-        return sources, torch.as_tensor(np.asarray(guides, np.float32)), known_coords, known
+        return sources, np.asarray(guides, np.float32), known_coords, known
 
     def _batch(self, indices: list[int], *, seed: int, sampling: Sampling, conditioning: Conditioning,
                candidate: int) -> list[Generated]:
@@ -378,28 +350,27 @@ class RecadPipeline:
         boxes = conditioning.boxes
         fixed = () if conditioning.complete is None else conditioning.complete.extrusions
         rngs = [candidate_rng(seed, i, candidate) for i in indices]
-        generators = [torch.Generator().manual_seed(int(r.integers(2**62))) for r in rngs]
         # the boxes whose coordinates are known: a layout's, or the kept extrusions'
         sources, guide, known_coords, known = self._slots(rngs, sampling, conditioning,
                                                           boxes or tuple(e.box for e in fixed))
         clock = time.perf_counter()
         if boxes is not None:
-            coords = torch.as_tensor(known_coords)
+            coords = known_coords
         else:
-            mask = torch.as_tensor(known)[..., None] if fixed else None
-            coords = self._sample_coords(guide, sources, sampling, generators, mask=mask, n_given=len(fixed),
-                                         known=torch.as_tensor(known_coords) if fixed else None)
+            mask = known[..., None] if fixed else None
+            coords = self._sample_coords(guide, sources, sampling, rngs, mask=mask, n_given=len(fixed),
+                                         known=known_coords if fixed else None)
         clock = self._lap("boxes", clock)
         known_latents = mask = None
         if fixed:
             fixed_latents = self.encode_sketches(np.stack([e.sketch.raster for e in fixed]))
-            known_latents = torch.zeros((len(indices), self.n_max, 3, 4, 4))
+            known_latents = np.zeros((len(indices), self.n_max, 3, 4, 4), np.float32)
             for b, source in enumerate(sources):
                 for slot, i in enumerate(source):
                     if i < len(fixed):
                         known_latents[b, slot] = fixed_latents[i]
-            mask = torch.as_tensor(known)[..., None, None, None]
-        latents = self._sample_latents(torch.cat([coords, guide], dim=-1), sampling, generators, known=known_latents,
+            mask = known[..., None, None, None]
+        latents = self._sample_latents(np.concatenate([coords, guide], axis=-1), sampling, rngs, known=known_latents,
                                        mask=mask)
         clock = self._lap("sketches", clock)
         sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
@@ -408,14 +379,14 @@ class RecadPipeline:
         def near(entries: list[int]) -> list[Sketch]:
             return self.near_sketches(entries, sampling.mode)
 
-        out = [assemble(SampledSet(coords[b].numpy(), guide[b].numpy(), sources[b], sketches[rows[b]], choices[rows[b]]),
+        out = [assemble(SampledSet(coords[b], guide[b], sources[b], sketches[rows[b]], choices[rows[b]]),
                         near=near, boxes=boxes or (), kept=fixed, normalization=conditioning.normalization,
                         provenance={"source": SOURCE, "seed": seed, "index": i, "candidate": candidate})
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out
 
-    def _sketches_and_choices(self, latents: torch.Tensor,
+    def _sketches_and_choices(self, latents: np.ndarray,
                               sampling: Sampling) -> tuple[list[Sketch | None], list[list[int]]]:
         """Each latent's sketch (`decode_sketches`) and, where a part in pieces may take others
         (with `connect`), the database indices of the near ones it may take instead
@@ -449,5 +420,5 @@ class RecadPipeline:
                     mode: Mode = Mode(defaults.INTERPOLATE_MODE)) -> list[Sketch | None]:
         """`count` sketches from a to b along the straight line between their latents."""
         za, zb = self.encode_sketches(np.stack([a.raster, b.raster]))
-        ts = torch.linspace(0.0, 1.0, count)[:, None, None, None]
+        ts = np.linspace(0.0, 1.0, count, dtype=np.float32)[:, None, None, None]
         return self.decode_sketches(za * (1 - ts) + zb * ts, mode)

@@ -13,10 +13,10 @@ import json
 import zlib
 from pathlib import Path
 
-import torch
+import numpy as np
 from safetensors import SafetensorError
-from safetensors.torch import load_file
-from safetensors.torch import save as safetensors_bytes
+from safetensors.numpy import load_file
+from safetensors.numpy import save as safetensors_bytes
 
 from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
@@ -26,16 +26,18 @@ LATENTS_FILE, SKETCHES_FILE = "latents.safetensors", "sketches.json.gz"
 
 
 class SketchRetrieval:
-    def __init__(self, latents: torch.Tensor, sketches: list[dict], *, source: str = "retrieval database") -> None:
-        """`source` names where the sketches came from in the error about a malformed one."""
+    def __init__(self, latents: np.ndarray, sketches: list[dict], *, source: str = "retrieval database") -> None:
+        """`latents` (M, 48), one per sketch (any array; a CPU tensor too); `source` names where
+        the sketches came from in the error about a malformed one."""
+        latents = np.asarray(latents)
         if not isinstance(sketches, list) or not all(isinstance(s, dict) for s in sketches):
             raise ValidationError("retrieval sketches must be a list of sketch objects")
         if latents.ndim != 2 or latents.shape[0] != len(sketches) or not sketches:
             raise ValidationError(f"retrieval database needs M latents for M sketches, got "
                                   f"{tuple(latents.shape)} and {len(sketches)}")
-        if latents.is_complex() or not torch.isfinite(latents).all():
+        if not np.issubdtype(latents.dtype, np.number) or np.iscomplexobj(latents) or not np.isfinite(latents).all():
             raise ValidationError("retrieval latents must be finite real numbers")
-        self.latents = latents.float()
+        self.latents = latents.astype(np.float32)
         self._entries = sketches
         self._source = source
         self._cache: dict[int, Sketch] = {}
@@ -43,11 +45,17 @@ class SketchRetrieval:
     def __len__(self) -> int:
         return len(self._entries)
 
-    def nearest(self, latents: torch.Tensor, k: int = 1) -> torch.Tensor:
-        """Indices (K, k) of the k nearest database latents to each row of `latents` (K, 48),
+    def nearest(self, latents: np.ndarray, k: int = 1) -> np.ndarray:
+        """Indices (K, k) of the k nearest database latents to each row of `latents` (K, ...),
         nearest first."""
-        distances = torch.cdist(latents.float().reshape(len(latents), -1), self.latents)
-        return distances.topk(min(k, len(self)), dim=1, largest=False).indices
+        query = np.asarray(latents, np.float64).reshape(len(latents), -1)
+        base = self.latents.astype(np.float64)
+        squared = (query ** 2).sum(1)[:, None] - 2 * query @ base.T + (base ** 2).sum(1)[None, :]
+        k = min(k, len(self))
+        near = np.argpartition(squared, k - 1, axis=1)[:, :k] if k < len(self) else np.tile(np.arange(len(self)),
+                                                                                              (len(query), 1))
+        order = np.lexsort((near, np.take_along_axis(squared, near, 1)), axis=1)
+        return np.take_along_axis(near, order, 1)
 
     def sketch(self, index: int) -> Sketch:
         """Entry `index` as a Sketch (parsed on first use); a malformed entry is a RecadFileError."""
@@ -60,7 +68,7 @@ class SketchRetrieval:
 
     def save(self, folder: str | Path) -> None:
         folder = Path(folder)
-        write_atomic(folder / LATENTS_FILE, safetensors_bytes({"latents": self.latents.contiguous()}))
+        write_atomic(folder / LATENTS_FILE, safetensors_bytes({"latents": np.ascontiguousarray(self.latents)}))
         entries = json.dumps(self._entries, separators=(",", ":")).encode("utf-8")
         write_atomic(folder / SKETCHES_FILE, gzip.compress(entries, mtime=0))
 

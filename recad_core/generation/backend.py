@@ -1,7 +1,8 @@
 """What the pipeline asks of its networks: the box denoiser's and the sketch denoiser's noise
 predictions and the sketch VAE's decode and encode, on float32 numpy arrays. The sampling
 loop, retrieval and assembly are the same numpy code whatever answers: the torch modules
-(`networks.torch_networks.TorchNetworks`, for training, export and CUDA) or another runtime.
+(`networks.torch_networks.TorchNetworks`, for training, export and CUDA) or their ONNX
+graphs in ONNX Runtime (`onnx_networks.OnnxNetworks`, on the CPU, without torch).
 """
 
 from __future__ import annotations
@@ -9,6 +10,30 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+
+from ..errors import ValidationError
+
+#: Which implementation runs the networks: `auto` is ONNX Runtime on the CPU and torch on CUDA
+#: (ONNX Runtime runs here on the CPU only; torch is what a GPU user has anyway).
+BACKENDS = ("auto", "onnx", "torch")
+#: A decoded raster's pixel holds material where the VAE decoder's output exceeds this.
+RASTER_THRESHOLD = 0.5
+
+
+def resolve_backend(backend: str, device: str) -> str:
+    """"onnx" or "torch": what `backend` runs on `device`; ONNX on CUDA is a ValidationError."""
+    if backend not in BACKENDS:
+        raise ValidationError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    if backend == "auto":
+        return "onnx" if device == "cpu" else "torch"
+    if backend == "onnx" and device != "cpu":
+        raise ValidationError(f"the onnx backend runs on the CPU, not {device}: use --backend torch (or auto)")
+    return backend
+
+
+def rasters_of(decoded: np.ndarray) -> np.ndarray:
+    """Boolean rasters (K, 32, 32) of the VAE decoder's output (K, 32, 32)."""
+    return decoded > RASTER_THRESHOLD
 
 
 class Networks(Protocol):

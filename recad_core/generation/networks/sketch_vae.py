@@ -33,6 +33,7 @@ def encode_mean(vae: AutoencoderKL, raster: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def decode_raster(vae: AutoencoderKL, latent: torch.Tensor) -> torch.Tensor:
-    """Boolean rasters of latents (threshold at one half)."""
-    return vae.decode(latent).sample[:, 0] > 0.5
+def decode_values(vae: AutoencoderKL, latent: torch.Tensor) -> torch.Tensor:
+    """The decoder's output (K, 32, 32) for latents (K, 3, 4, 4); `backend.rasters_of` makes
+    it a raster, whichever backend decoded it."""
+    return vae.decode(latent).sample[:, 0]

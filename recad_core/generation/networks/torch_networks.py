@@ -14,7 +14,8 @@ from ... import defaults
 from ...errors import RecadFileError
 from .box_denoiser import BoxDenoiser
 from .sketch_denoiser import SketchDenoiser
-from .sketch_vae import decode_raster, encode_mean
+from ..backend import rasters_of
+from .sketch_vae import decode_values, encode_mean
 
 
 def _load_part(cls, folder: Path):
@@ -65,7 +66,7 @@ class TorchNetworks:
         return self._run(self.sketch_denoiser, x, boxes, t)
 
     def decode(self, latents: np.ndarray) -> np.ndarray:
-        return self._run(lambda z: decode_raster(self.vae, z), np.asarray(latents, np.float32))
+        return rasters_of(self._run(lambda z: decode_values(self.vae, z), np.asarray(latents, np.float32)))
 
     def encode(self, rasters: np.ndarray) -> np.ndarray:
         return self._run(lambda x: encode_mean(self.vae, x), np.asarray(rasters, np.float32)[:, None])

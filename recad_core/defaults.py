@@ -11,6 +11,9 @@ SAMPLER = "pndm"
 MODE = "retrieval"
 BATCH_SIZE = 256
 DEVICE = "cpu"
+#: What runs the networks (generation/backend.py): auto is ONNX Runtime on the CPU, which needs
+#: no torch and gives the same parts (the bundled models ship their ONNX graphs), and torch on CUDA.
+BACKEND = "auto"
 SEED = 0
 #: Candidates drawn for one model before it counts as invalid with its last reason (the
 #: one-piece rule draws again when a candidate falls into pieces or leaves its box unfilled).

@@ -16,8 +16,9 @@ from recad_core.part.boxes import Direction, Op
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.generation.networks.box_denoiser import BoxDenoiser
 from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
-from recad_core.generation.networks.sketch_vae import build_sketch_vae, decode_raster, encode_mean
+from recad_core.generation.networks.sketch_vae import build_sketch_vae, decode_values, encode_mean
 from recad_core.generation.networks.torch_networks import TorchNetworks
+from recad_core.generation.onnx_networks import OnnxNetworks
 from recad_core.generation.sampling import sample
 from recad_core.generation.schedulers import TRAIN_CONFIG, Schedule, make, read_schedule
 from recad_core.part.model import Normalization
@@ -61,7 +62,7 @@ def test_the_networks_map_shapes_as_the_paper_says():
     raster = torch.zeros(5, 1, 32, 32)
     z = encode_mean(vae, raster)
     assert z.shape == (5, 3, 4, 4)  # downsampling 8, depth 3
-    assert decode_raster(vae, z).shape == (5, 32, 32)
+    assert decode_values(vae, z).shape == (5, 32, 32)
     t = torch.tensor([0, 999])
     assert boxes(torch.randn(2, 4, 6), torch.randn(2, 4, 5), t).shape == (2, 4, 6)
     assert sketches(torch.randn(2, 4, 3, 4, 4), torch.randn(2, 4, 11), t).shape == (2, 4, 3, 4, 4)
@@ -96,7 +97,8 @@ def outcome(drawn) -> str:
 
 def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
     pipeline.save_pretrained(tmp_path / "p")
-    again = RecadPipeline.from_pretrained(tmp_path / "p")
+    again = RecadPipeline.from_pretrained(tmp_path / "p", backend="torch")
+    assert isinstance(RecadPipeline.from_pretrained(tmp_path / "p", backend="onnx").networks, OnnxNetworks)
     for part in ("vae", "box_denoiser", "sketch_denoiser"):
         mine, theirs = getattr(pipeline.networks, part).state_dict(), getattr(again.networks, part).state_dict()
         assert list(mine) == list(theirs), part
@@ -117,10 +119,10 @@ def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path
     weights = broken / "sketch_denoiser" / "diffusion_pytorch_model.safetensors"
     weights.write_bytes(weights.read_bytes()[:100])
     with pytest.raises(RecadFileError, match="sketch_denoiser"):
-        RecadPipeline.from_pretrained(broken)
+        RecadPipeline.from_pretrained(broken, backend="torch")
     (broken / "vae" / "config.json").unlink()
     with pytest.raises(RecadFileError, match="vae"):
-        RecadPipeline.from_pretrained(broken)
+        RecadPipeline.from_pretrained(broken, backend="torch")
     with pytest.raises(RecadFileError, match="no such pipeline"):
         RecadPipeline.from_pretrained(tmp_path / "nowhere")
 

@@ -12,10 +12,13 @@ whether it is kept is the `judge.Judge`'s call.
 Candidate k of model n draws its noise from (seed, n, k) alone (candidate 0 from (seed, n)).
 
 Saved layout (`save_pretrained` / `from_pretrained`): the index `recad_pipeline.json`
-(format version, `n_max`, and each component's folder), `vae/`, `box_denoiser/`,
-`sketch_denoiser/` (diffusers configs + safetensors), `scheduler/` (the diffusers config of
-the noise schedule the denoisers were trained on) and `retrieval/`. Loading never unpickles;
-a missing or corrupt file, or a folder without the index, is a RecadFileError that names it.
+(format version, `n_max`, each component's folder and, where exported, each ONNX graph with
+its checksums: `onnx_networks`), `vae/`, `box_denoiser/`, `sketch_denoiser/` (diffusers
+configs + safetensors), `scheduler/` (the diffusers config of the noise schedule the
+denoisers were trained on), `retrieval/` and `onnx/` (the networks' ONNX graphs). An index
+without "onnx" (saved before the graphs existed) still loads for the torch backend. Loading
+never unpickles; a missing or corrupt file, or a folder without the index, is a
+RecadFileError that names it.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from ..part.sketch import Sketch
 from . import encoding as enc
 from .assembly import SOURCE, Generated, SampledSet, assemble, take_slots
 from .bundled import INDEX_FILE, installed_folder
-from .backend import Networks
+from .backend import Networks, resolve_backend
 from .connect import SKETCH_CHOICES, pull_together
 from .judge import Verdict
 from .retrieval import SketchRetrieval
@@ -53,6 +56,8 @@ FORMAT_VERSION = 1
 #: Component -> its folder in a saved pipeline (the index records them; these are what we write).
 COMPONENTS = {"vae": "vae", "box_denoiser": "box_denoiser", "sketch_denoiser": "sketch_denoiser",
               "scheduler": "scheduler", "retrieval": "retrieval"}
+#: The components that are networks (what `TorchNetworks.load` and `save_pretrained` take).
+NETWORKS = ("vae", "box_denoiser", "sketch_denoiser")
 #: The stages generate() times, in order (RecadPipeline.timings keys): sampling the boxes, the
 #: latent sketches, decoding and assembling them, and judging the candidates.
 STAGES = ("boxes", "sketches", "decode", "geometry")
@@ -89,15 +94,29 @@ def candidate_rng(seed: int, index: int, candidate: int) -> np.random.Generator:
     return np.random.default_rng([seed, index] if candidate == 0 else [seed, index, candidate])
 
 
-def write_index(root: str | Path, n_max: int) -> None:
-    """The index that makes `root` a pipeline folder `from_pretrained` accepts."""
-    index = {"format": FORMAT, "version": FORMAT_VERSION, "n_max": int(n_max), "components": COMPONENTS}
+@dataclass(frozen=True)
+class Index:
+    """What a pipeline folder's index says: each component's folder, n_max and, by graph
+    name, the ONNX graphs exported from its networks (empty when there are none)."""
+
+    folders: dict[str, Path]
+    n_max: int
+    onnx: dict
+
+
+def write_index(root: str | Path, n_max: int, *, components: dict[str, str] = COMPONENTS,
+                onnx: dict | None = None) -> None:
+    """The index that makes `root` a pipeline folder `from_pretrained` accepts; `onnx` lists
+    its ONNX graphs (`onnx_networks.index_entry`), left out when there are none."""
+    index = {"format": FORMAT, "version": FORMAT_VERSION, "n_max": int(n_max), "components": dict(components)}
+    if onnx:
+        index["onnx"] = onnx
     write_atomic(Path(root) / INDEX_FILE, json.dumps(index, indent=2) + "\n")
 
 
-def read_index(root: Path) -> tuple[dict[str, Path], int]:
-    """Each component's folder and n_max, from a pipeline folder's index; an old or foreign folder is
-    a RecadFileError naming what is missing."""
+def read_index(root: Path) -> Index:
+    """A pipeline folder's index; an old or foreign folder is a RecadFileError naming what is
+    missing."""
     path = root / INDEX_FILE
     if not path.is_file():
         present = [name for name in COMPONENTS if (root / name).is_dir()]
@@ -123,7 +142,10 @@ def read_index(root: Path) -> tuple[dict[str, Path], int]:
         raise RecadFileError(f"{root}: missing component folder(s): {', '.join(absent)}")
     if not isinstance(index.get("n_max"), int):
         raise RecadFileError(f"{path}: \"n_max\" must be an integer")
-    return folders, index["n_max"]
+    onnx = index.get("onnx", {})
+    if not isinstance(onnx, dict):
+        raise RecadFileError(f"{path}: \"onnx\" must be an object of ONNX graphs")
+    return Index(folders, index["n_max"], onnx)
 
 
 class RecadPipeline:
@@ -145,30 +167,42 @@ class RecadPipeline:
     # --- loading -----------------------------------------------------------------------
 
     @classmethod
-    def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE) -> "RecadPipeline":
-        """Load a saved pipeline; with no path, the default bundled model (`defaults.MODEL`; no network)."""
-        from .networks.torch_networks import TorchNetworks
-
+    def from_pretrained(cls, path: str | Path | None = None, *, device: str = defaults.DEVICE,
+                        backend: str = defaults.BACKEND, threads: int = 0) -> "RecadPipeline":
+        """Load a saved pipeline; with no path, the default bundled model (`defaults.MODEL`; no
+        network). `backend` (`backend.BACKENDS`) chooses what runs the networks; `threads` is
+        ONNX Runtime's intra-op threads (0: one per physical core; torch's are process-wide,
+        `torch.set_num_threads`)."""
         root = Path(path) if path is not None else installed_folder(defaults.MODEL)
         if not root.is_dir():
             raise RecadFileError(f"{root}: no such pipeline folder")
-        folders, n_max = read_index(root)
-        networks = TorchNetworks.load(vae=folders["vae"], box_denoiser=folders["box_denoiser"],
-                                      sketch_denoiser=folders["sketch_denoiser"], device=device)
-        if networks.n_max != n_max:
-            raise RecadFileError(f"{root / INDEX_FILE}: n_max {n_max}, but the box denoiser has "
+        index = read_index(root)
+        if resolve_backend(backend, device) == "onnx":
+            from .onnx_networks import OnnxNetworks
+
+            networks = OnnxNetworks.load(root, index.folders, index.onnx, threads=threads)
+        else:
+            from .networks.torch_networks import TorchNetworks
+
+            networks = TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}, device=device)
+        if networks.n_max != index.n_max:
+            raise RecadFileError(f"{root / INDEX_FILE}: n_max {index.n_max}, but the box denoiser has "
                                  f"{networks.n_max} slots")
-        return cls(networks, SketchRetrieval.load(folders["retrieval"]), schedule=read_schedule(folders["scheduler"]))
+        return cls(networks, SketchRetrieval.load(index.folders["retrieval"]),
+                   schedule=read_schedule(index.folders["scheduler"]))
 
     def save_pretrained(self, path: str | Path) -> None:
-        """Every component, then the index (so a half-written folder does not load)."""
+        """Every component, then the index (so a half-written folder does not load), then the
+        networks' ONNX graphs and their entries in the index. Needs the torch networks."""
+        from .networks.onnx_export import export_onnx
+
         root = Path(path)
-        self.networks.save_pretrained(**{name: root / COMPONENTS[name]
-                                         for name in ("vae", "box_denoiser", "sketch_denoiser")})
+        self.networks.save_pretrained(**{name: root / COMPONENTS[name] for name in NETWORKS})
         (root / COMPONENTS["scheduler"]).mkdir(parents=True, exist_ok=True)
         write_schedule(self.schedule, root / COMPONENTS["scheduler"])
         self.retrieval.save(root / COMPONENTS["retrieval"])
         write_index(root, self.n_max)
+        export_onnx(root)
 
     # --- the pieces ---------------------------------------------------------------------
 

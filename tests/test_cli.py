@@ -277,14 +277,14 @@ def test_an_unexpected_error_is_logged_with_its_traceback_and_exits_1(capsys, mo
 def test_every_command_is_a_module_with_add_parser_and_run() -> None:
     from recad_core import commands
 
-    modules = (*commands.DATA, *commands.TOP, *commands.BENCH)
+    modules = (*commands.DATA, *commands.TOP, *commands.EXPORT, *commands.BENCH)
     assert len({m.__name__ for m in modules}) == len(modules)
     parser = build_parser()
     for module in modules:
         assert callable(module.add_parser) and callable(module.run), module.__name__
     leaves = {("data", "import-deepcad"), ("data", "import-fusion360"), ("data", "stats"), ("data", "compare"),
               ("data", "synth"), ("mesh",), ("preview",), ("generate",), ("interpolate",), ("evaluate",), ("train",),
-              ("models",), ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
+              ("models",), ("export", "onnx"), ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
               ("bench", "samplers"), ("bench", "all")}
     found = set()
 
@@ -311,6 +311,7 @@ def test_help_texts_state_the_defaults_they_use(capsys) -> None:
     assert f"sampling steps ({defaults.STEPS})" in texts["generate"]
     assert f"models per batch ({defaults.BATCH_SIZE})" in texts["generate"]
     assert f"({defaults.SAMPLER})" in texts["generate"] and f"({defaults.MODE})" in texts["generate"]
+    assert f"torch on CUDA ({defaults.BACKEND})" in texts["generate"]
     assert f"--generate: sampling steps ({defaults.STEPS})" in texts["evaluate"]
     assert f"references per run ({defaults.EVAL_N_REF})" in texts["evaluate"]
     assert "vae " + str(defaults.TRAIN_STEPS["vae"]) in texts["train"]

@@ -1,7 +1,7 @@
 """The `recad` subcommands, one module per leaf command. Each module has
 `add_parser(subparsers)`, which registers the command with `set_defaults(run=run)`, and
-`run(args) -> int`; `add_commands` builds the tree: the top-level commands and the `data`
-and `bench` groups. Modules import torch and other heavy libraries only inside `run`.
+`run(args) -> int`; `add_commands` builds the tree: the top-level commands and the `data`,
+`export` and `bench` groups. Modules import torch and other heavy libraries only inside `run`.
 
 May import: anything in recad_core but `cli`; the rooms below hold the work, a command
 parses its arguments, calls one of them and prints."""
@@ -19,6 +19,7 @@ from . import (
     bench_synth,
     compare,
     evaluate,
+    export_onnx,
     generate,
     import_deepcad,
     import_fusion360,
@@ -33,9 +34,11 @@ from . import (
 
 #: `recad data ...`, in help order.
 DATA = (import_deepcad, import_fusion360, stats, compare, synth)
+#: `recad export ...`, in help order.
+EXPORT = (export_onnx,)
 #: `recad bench ...`, in help order.
 BENCH = (bench_geometry, bench_synth, bench_generate, bench_samplers, bench_evaluate, bench_all)
-#: The other top-level commands, in help order (after data, before bench).
+#: The other top-level commands, in help order (after data, before export and bench).
 TOP = (mesh, preview, generate, interpolate, evaluate, train, models)
 
 
@@ -51,4 +54,5 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     _group(commands, "data", "import, synthesize and summarize datasets", DATA)
     for module in TOP:
         module.add_parser(commands)
+    _group(commands, "export", "export a pipeline's networks for other runtimes", EXPORT)
     _group(commands, "bench", "benchmarks", BENCH)

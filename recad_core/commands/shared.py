@@ -18,6 +18,7 @@ from ..data.splits import check_fractions
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..generation import bundled
+from ..generation.backend import BACKENDS, resolve_backend
 from ..geometry.brep import INSTALL_HINT
 from ..geometry.formats import Front, offered_by
 from ..hardware import DEVICES
@@ -121,13 +122,22 @@ def model_help(elsewhere: DefaultsFrom = CORE_DEFAULTS) -> str:
     return text.replace("%", "%%")  # argparse formats help with %
 
 
-def add_model_options(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
-    """--model NAME or --weights DIR (one of them), and --device."""
+def add_model_choice(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
+    """--model NAME or --weights DIR (one of them; `model_name` reads them)."""
     which = p.add_mutually_exclusive_group()
     which.add_argument("--model", choices=bundled.NAMES, metavar="NAME", help=model_help(elsewhere))
     which.add_argument("--weights", metavar="DIR", help="any saved pipeline folder instead of a bundled model")
+
+
+def add_model_options(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
+    """The model (`add_model_choice`), --device and --backend."""
+    add_model_choice(p, elsewhere=elsewhere)
     p.add_argument("--device", choices=DEVICES, default=elsewhere.default("device", defaults.DEVICE),
                    help=f"where the networks run{elsewhere.shown('device', defaults.DEVICE)}")
+    p.add_argument("--backend", choices=BACKENDS, default=elsewhere.default("backend", defaults.BACKEND),
+                   help="what runs the networks: ONNX Runtime (the CPU only; the graphs `recad export onnx` "
+                        "writes) or torch; auto is onnx on the CPU and torch on CUDA"
+                        f"{elsewhere.shown('backend', defaults.BACKEND)}")
 
 
 def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
@@ -173,27 +183,30 @@ def model_name(args: argparse.Namespace) -> str | None:
 
 
 def weights_info(args: argparse.Namespace) -> dict:
-    """What a run's summary records of the model it sampled."""
+    """What a run's summary records of the model it sampled, and what ran its networks."""
     name = model_name(args)
-    return {"weights": args.weights if name is None else f"bundled:{name}"}
+    return {"weights": args.weights if name is None else f"bundled:{name}",
+            "backend": resolve_backend(args.backend, args.device)}
 
 
 def load_pipeline(args: argparse.Namespace):
-    """The pipeline --weights or --model names (default: the bundled defaults.MODEL) on --device."""
+    """The pipeline --weights or --model names (default: the bundled defaults.MODEL) on --device,
+    its networks run by --backend."""
     from ..generation.pipeline import RecadPipeline
 
+    resolve_backend(args.backend, args.device)  # --backend onnx --device cuda, said before anything loads
     check_device(args.device)
     name = model_name(args)
     if name is None:
         if not Path(args.weights).is_dir():
             raise UsageError(f"--weights {args.weights}: no such directory")
-        return RecadPipeline.from_pretrained(args.weights, device=args.device)
+        return RecadPipeline.from_pretrained(args.weights, device=args.device, backend=args.backend)
     try:
         folder = bundled.installed_folder(name)
     except RecadFileError as exc:
         raise UsageError(f"{exc}, or pass --weights DIR") from None
     try:
-        return RecadPipeline.from_pretrained(folder, device=args.device)
+        return RecadPipeline.from_pretrained(folder, device=args.device, backend=args.backend)
     except RecadFileError as exc:
         raise UsageError(f"the bundled model {name!r} is incomplete ({exc}): {bundled.model(name).how_to_install}, "
                          f"or pass --weights DIR") from None

@@ -34,11 +34,11 @@ train_model() {  # NAME DATA [recad train flags...]
     $recad train boxes "${common[@]}" ${BOX_STEPS:+--steps "$BOX_STEPS"}
     $recad train sketches "${common[@]}" ${SKETCH_STEPS:+--steps "$SKETCH_STEPS"}
     $recad train retrieval "${common[@]}"
-    # the last stage wrote the pipeline index: RUN is a complete pipeline folder; the
-    # weights folder keeps its licence files
+    # the last stage wrote the pipeline index and the ONNX graphs: RUN is a complete pipeline
+    # folder; the weights folder keeps its licence files
     mkdir -p "$weights"
-    rm -rf "$weights"/{vae,box_denoiser,sketch_denoiser,scheduler,retrieval,recad_pipeline.json}
-    cp -r "$run/vae" "$run/box_denoiser" "$run/sketch_denoiser" "$run/scheduler" "$run/retrieval" \
+    rm -rf "$weights"/{vae,box_denoiser,sketch_denoiser,scheduler,retrieval,onnx,recad_pipeline.json}
+    cp -r "$run/vae" "$run/box_denoiser" "$run/sketch_denoiser" "$run/scheduler" "$run/retrieval" "$run/onnx" \
         "$run/recad_pipeline.json" "$weights/"
     echo "$name installed in $weights ($(du -sh "$weights" | cut -f1)); $(( $(date +%s) - began )) s of training"
 }

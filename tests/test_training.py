@@ -326,9 +326,13 @@ def test_the_stages_together_make_a_pipeline_folder_that_loads(data_dir: Path, v
     index = json.loads((out / INDEX_FILE).read_text())
     assert index["n_max"] == 6 and set(index["components"]) == {"vae", "box_denoiser", "sketch_denoiser",
                                                                   "scheduler", "retrieval"}
-    pipeline = RecadPipeline.from_pretrained(out)
-    assert np.array_equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod.numpy())
-    assert len(pipeline.generate(count=2, sampling=Sampling(steps=2))) == 2
+    # and the networks' ONNX graphs, from the weights the stages saved
+    assert set(index["onnx"]) == {"box_denoiser", "sketch_denoiser", "vae_decoder", "vae_encoder"}
+    assert all((out / entry["file"]).is_file() for entry in index["onnx"].values())
+    for backend in ("onnx", "torch"):
+        pipeline = RecadPipeline.from_pretrained(out, backend=backend)
+        assert np.array_equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod.numpy())
+        assert len(pipeline.generate(count=2, sampling=Sampling(steps=2))) == 2
 
 
 def test_the_bundled_recipe_is_recad_train_s_defaults() -> None:

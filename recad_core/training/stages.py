@@ -6,8 +6,9 @@ they live in its latent space.
 Every stage writes into one output directory: OUT/vae, OUT/box_denoiser, OUT/sketch_denoiser
 (diffusers save_pretrained: config JSON + safetensors), OUT/scheduler (the noise schedule
 both denoisers train on: the one already there, else a new run's) and OUT/retrieval; once
-all of them are there, the stage that completed the set writes the index that makes OUT a
-pipeline folder (`pipeline.write_index`). Training stages also leave
+all of them are there, every stage that ends with the set complete writes the index that
+makes OUT a pipeline folder (`pipeline.write_index`) and the networks' ONNX graphs in
+OUT/onnx (`onnx_export`), so a retrained network never leaves stale graphs behind. Training stages also leave
 OUT/checkpoints/<stage>/ and OUT/logs/<stage>.jsonl (see `loop`). `network`
 overrides the constructor arguments of a stage's network (tests use tiny ones); the defaults
 are the models' own.
@@ -30,6 +31,7 @@ from diffusers import AutoencoderKL
 from .. import defaults
 from ..generation.diffusion import ddpm_loss, load_schedule, save_schedule, train_scheduler
 from ..generation.networks.box_denoiser import BoxDenoiser
+from ..generation.networks.onnx_export import export_onnx
 from ..generation.networks.sketch_denoiser import SketchDenoiser
 from ..generation.networks.sketch_vae import build_sketch_vae, encode_mean, vae_loss
 from ..generation.pipeline import COMPONENTS, write_index
@@ -54,13 +56,15 @@ def _schedule(out_dir: Path):
 
 def _finish(out_dir: Path, schedule=None) -> None:
     """On the main process: save the schedule a denoiser trained on (when the folder has
-    none yet), then write the pipeline index once every component is in the folder."""
+    none yet), then, once every component is in the folder, write the pipeline index and
+    export the networks' ONNX graphs into it."""
     if process_rank()[0] != 0:
         return
     if schedule is not None and not (out_dir / SCHEDULE_DIR).is_dir():
         save_schedule(schedule, out_dir / SCHEDULE_DIR)
     if all((out_dir / folder).is_dir() for folder in COMPONENTS.values()):
         write_index(out_dir, read_json(out_dir / BOX_DIR / "config.json")["n_max"])
+        export_onnx(out_dir)
 
 
 def _load_vae(out_dir: Path, device: torch.device) -> AutoencoderKL:

@@ -10,6 +10,7 @@ REQUIRED = {
     "torch": "torch",
     "diffusers": "diffusers",
     "safetensors": "safetensors",
+    "onnxruntime": "onnxruntime",
     "cv2": "opencv-contrib-python-headless",
     "manifold3d": "manifold3d",
     "trimesh": "trimesh",

@@ -1,30 +1,36 @@
-"""The model, loaded on first use (torch and the weights are heavy) and kept for the session."""
+"""The model, loaded on first use (the weights are heavy, and torch where it runs them) and kept
+for the session."""
 
 from __future__ import annotations
 
 import os
 
-from ..recad_core.generation import bundled
 from ..recad_core.errors import RecadFileError
+from ..recad_core.generation import bundled
+from ..recad_core.generation.backend import resolve_backend
 from .preferences import Settings
 
-_loaded: dict[tuple[str, str], object] = {}
+_loaded: dict[tuple, object] = {}
 
 
 def pipeline(settings: Settings):
-    """The RecadPipeline for these settings' weights folder, else their bundled model, on their device;
-    a change of any of them loads the new one."""
-    import torch
+    """The RecadPipeline for these settings' weights folder, else their bundled model, on their
+    device and backend, with their CPU threads; a change of any of them loads the new one."""
+    threads = settings.threads or os.cpu_count() or 1
+    folder = settings.weights or str(bundled.installed_folder(settings.model))
+    if resolve_backend(settings.backend, settings.device) == "torch":
+        import torch
 
-    torch.set_num_threads(settings.threads or os.cpu_count() or 1)
-    key = (settings.weights or str(bundled.installed_folder(settings.model)), settings.device)
+        torch.set_num_threads(threads)
+        if settings.device == "cuda" and not torch.cuda.is_available():
+            raise RecadFileError("device CUDA was chosen in the RECAD preferences, but torch sees no CUDA GPU")
+    key = (folder, settings.device, settings.backend, threads)
     if key not in _loaded:
         from ..recad_core.generation.pipeline import RecadPipeline
 
-        if settings.device == "cuda" and not torch.cuda.is_available():
-            raise RecadFileError("device CUDA was chosen in the RECAD preferences, but torch sees no CUDA GPU")
         _loaded.clear()  # one model in memory at a time
-        _loaded[key] = RecadPipeline.from_pretrained(key[0], device=settings.device)
+        _loaded[key] = RecadPipeline.from_pretrained(folder, device=settings.device, backend=settings.backend,
+                                                     threads=threads)
     return _loaded[key]
 
 

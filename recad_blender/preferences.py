@@ -40,6 +40,7 @@ class Settings:
 
     model: str = defaults.MODEL
     device: str = defaults.DEVICE
+    backend: str = defaults.BACKEND  # no preference yet: the batch command's --backend
     steps: int = defaults.STEPS
     mode: str = defaults.MODE
     weights: str = ""  # empty: the bundled `model`

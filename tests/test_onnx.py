@@ -1,0 +1,234 @@
+"""The onnx backend: the bundled models' networks as ONNX graphs in ONNX Runtime give torch's
+outputs and the same parts, without torch or diffusers; a graph that is missing, stale or
+corrupt is an error that names `recad export onnx`; the committed graphs are what the export
+writes from the committed weights."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors.numpy import load_file, save_file
+
+from recad_core.cli import main
+from recad_core.commands.generate import read_boxes
+from recad_core.errors import RecadFileError, ValidationError
+from recad_core.generation import bundled
+from recad_core.generation.backend import resolve_backend
+from recad_core.generation.judge import Judge
+from recad_core.generation.networks.onnx_export import export_onnx
+from recad_core.generation.networks.sketch_vae import decode_values
+from recad_core.generation.networks.torch_networks import TorchNetworks
+from recad_core.generation.onnx_networks import GRAPHS, OnnxNetworks, export_command, sha256
+from recad_core.generation.pipeline import INDEX_FILE, NETWORKS, RecadPipeline, read_index
+from recad_core.options import Conditioning, Sampling
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE = ROOT / "examples" / "table_boxes.json"
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+@pytest.fixture(scope="module", params=bundled.NAMES)
+def both(request) -> tuple[OnnxNetworks, TorchNetworks]:
+    """A bundled model's networks on both backends."""
+    root = bundled.installed_folder(request.param)
+    index = read_index(root)
+    return (OnnxNetworks.load(root, index.folders, index.onnx),
+            TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}))
+
+
+def random_inputs(batch: int, n: int, rng: np.random.Generator) -> dict[str, tuple[np.ndarray, ...]]:
+    """Inputs of each graph as the sampler gives them: noise, boxes in [-1, 1] with one-hot
+    guidance, timesteps of the training schedule, binary rasters."""
+    guide = np.concatenate([np.eye(3)[rng.integers(0, 3, (batch, n))], np.eye(2)[rng.integers(0, 2, (batch, n))]], -1)
+    coords = rng.uniform(-1, 1, (batch, n, 6))
+    t = rng.integers(0, 1000, batch)
+    f32 = np.float32
+    return {"box_denoiser": (rng.standard_normal((batch, n, 6), f32), guide.astype(f32), t),
+            "sketch_denoiser": (rng.standard_normal((batch, n, 3, 4, 4), f32),
+                                np.concatenate([coords, guide], -1).astype(f32), t),
+            "vae_decoder": (rng.standard_normal((batch * n, 3, 4, 4), f32),),
+            "vae_encoder": (rng.random((batch * n, 32, 32)) < 0.4,)}
+
+
+@pytest.mark.parametrize("batch", [1, 7])
+def test_each_graph_gives_torch_s_output_within_1e_4(both, batch: int) -> None:
+    onnx, torch_nets = both
+    inputs = random_inputs(batch, onnx.n_max, np.random.default_rng(batch))
+    pairs = {"box_denoiser": (onnx.box_eps, torch_nets.box_eps),
+             "sketch_denoiser": (onnx.sketch_eps, torch_nets.sketch_eps),
+             "vae_decoder": (lambda z: onnx.sessions["vae_decoder"].run(None, {"latents": z})[0],
+                             lambda z: decode_values(torch_nets.vae, torch.as_tensor(z)).numpy()),
+             "vae_encoder": (onnx.encode, torch_nets.encode)}
+    assert set(pairs) == set(GRAPHS)
+    for name, (theirs, ours) in pairs.items():
+        a, b = theirs(*inputs[name]), ours(*inputs[name])
+        assert a.shape == b.shape and a.dtype == np.float32, name
+        assert np.abs(a - b).max() <= 1e-4, name
+
+
+def test_the_configs_facts_are_torch_s(both) -> None:
+    onnx, torch_nets = both
+    assert (onnx.n_max, onnx.latent_scale, onnx.guidance_histogram, onnx.device) == (
+        torch_nets.n_max, torch_nets.latent_scale, torch_nets.guidance_histogram, "cpu")
+
+
+# --- the same parts --------------------------------------------------------------------------
+
+def same_extrusions(a, b) -> bool:
+    """Same ops and directions, boxes within 1e-5, the same sketches."""
+    if a is None or b is None or len(a.extrusions) != len(b.extrusions):
+        return False
+    for x, y in zip(a.extrusions, b.extrusions):
+        if (x.box.direction, x.box.op) != (y.box.direction, y.box.op):
+            return False
+        if not (np.allclose(x.box.min, y.box.min, rtol=0, atol=1e-5)
+                and np.allclose(x.box.max, y.box.max, rtol=0, atol=1e-5)):
+            return False
+        if x.sketch.to_dict() != y.sketch.to_dict():
+            return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def backends() -> dict[str, RecadPipeline]:
+    return {name: RecadPipeline.from_pretrained(backend=name) for name in ("onnx", "torch")}
+
+
+@pytest.mark.parametrize("conditioning, count, at_least", [
+    (Conditioning(), 16, 15),
+    (read_boxes(TABLE), 8, 7),
+], ids=["noise", "table boxes"])
+def test_the_onnx_backend_makes_the_torch_backend_s_parts(backends, conditioning: Conditioning, count: int,
+                                                           at_least: int) -> None:
+    sampling = Sampling()
+    judge = Judge.of(sampling, conditioning)
+    drawn = {name: pipeline.generate(count=count, seed=0, sampling=sampling, conditioning=conditioning, judge=judge)
+             for name, pipeline in backends.items()}
+    assert all(d.verdict.accepted for ds in drawn.values() for d in ds)  # every part valid on both
+    same = sum(same_extrusions(a.model, b.model) for a, b in zip(drawn["onnx"], drawn["torch"]))
+    assert same >= at_least, f"{same} of {count} the same"
+
+
+def test_auto_is_onnx_on_the_cpu_and_torch_on_cuda() -> None:
+    assert resolve_backend("auto", "cpu") == "onnx" and resolve_backend("auto", "cuda") == "torch"
+    assert resolve_backend("torch", "cpu") == "torch"
+    with pytest.raises(ValidationError, match="onnx backend runs on the CPU"):
+        resolve_backend("onnx", "cuda")
+    assert isinstance(RecadPipeline.from_pretrained().networks, OnnxNetworks)
+
+
+def test_the_command_line_says_which_backend_sampled(capsys, tmp_path: Path) -> None:
+    quick = ["--count", "1", "--steps", "2", "--format", "json"]
+    for backend in ("onnx", "torch"):
+        assert main(["generate", "--backend", backend, "--out", str(tmp_path / backend), *quick]) == 0
+        assert json.loads((tmp_path / backend / "summary.json").read_text())["options"]["backend"] == backend
+    assert main(["generate", "--backend", "onnx", "--device", "cuda", "--out", str(tmp_path / "x"), *quick]) == 2
+    assert "onnx backend runs on the CPU" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+# --- missing, stale and corrupt graphs --------------------------------------------------------
+
+@pytest.fixture
+def copied(tmp_path: Path) -> Path:
+    """The procedural model's folder, copied (graphs and index as committed)."""
+    root = tmp_path / "procedural"
+    shutil.copytree(bundled.model("procedural").folder, root)
+    return root
+
+
+def test_a_missing_graph_names_the_export_command(copied: Path) -> None:
+    (copied / "onnx" / "sketch_denoiser.onnx").unlink()
+    with pytest.raises(RecadFileError, match=r"sketch_denoiser\.onnx: missing .*`recad export onnx --weights "):
+        RecadPipeline.from_pretrained(copied, backend="onnx")
+    RecadPipeline.from_pretrained(copied, backend="torch")  # torch needs no graph
+
+
+def test_an_index_without_graphs_still_loads_for_torch_and_names_the_export_for_onnx(copied: Path) -> None:
+    index = json.loads((copied / INDEX_FILE).read_text())
+    del index["onnx"]  # as saved before the graphs existed
+    (copied / INDEX_FILE).write_text(json.dumps(index))
+    assert isinstance(RecadPipeline.from_pretrained(copied, backend="torch").networks, TorchNetworks)
+    with pytest.raises(RecadFileError, match=f"no ONNX graph .*`recad export onnx --weights {copied}`"):
+        RecadPipeline.from_pretrained(copied, backend="onnx")
+
+
+def test_a_graph_exported_from_other_weights_is_stale_and_names_the_export_command(copied: Path) -> None:
+    weights = copied / "box_denoiser" / "diffusion_pytorch_model.safetensors"
+    tensors = load_file(weights)
+    name = sorted(tensors)[0]
+    tensors[name] = tensors[name] + 1  # retrained, not re-exported
+    save_file(tensors, weights)
+    with pytest.raises(RecadFileError, match=r"box_denoiser\.onnx is stale.*`recad export onnx --weights "):
+        RecadPipeline.from_pretrained(copied, backend="onnx")
+    export_onnx(copied)
+    RecadPipeline.from_pretrained(copied, backend="onnx")
+
+
+def test_a_corrupt_graph_is_an_error_naming_the_file(copied: Path) -> None:
+    graph = copied / "onnx" / "vae_decoder.onnx"
+    graph.write_bytes(b"not a graph")
+    index = json.loads((copied / INDEX_FILE).read_text())
+    with pytest.raises(RecadFileError, match=r"vae_decoder\.onnx: not the file its index lists"):
+        RecadPipeline.from_pretrained(copied, backend="onnx")
+    index["onnx"]["vae_decoder"]["sha256"] = sha256(graph.read_bytes())  # listed as it is
+    (copied / INDEX_FILE).write_text(json.dumps(index))
+    with pytest.raises(RecadFileError, match=r"vae_decoder\.onnx: ONNX Runtime cannot load it"):
+        RecadPipeline.from_pretrained(copied, backend="onnx")
+
+
+def test_a_bundled_model_s_graphs_are_made_by_naming_it(capsys, copied: Path, tmp_path: Path) -> None:
+    assert export_command(bundled.model("fusion360").folder) == "recad export onnx --model fusion360"
+    (copied / "onnx" / "box_denoiser.onnx").unlink()
+    rc = main(["generate", "--weights", str(copied), "--count", "1", "--format", "json", "--out", str(tmp_path / "o")])
+    err = " ".join(capsys.readouterr().err.split())
+    assert rc == 2 and f"recad export onnx --weights {copied}" in err and "Traceback" not in err
+
+
+# --- without torch ---------------------------------------------------------------------------
+
+_WITHOUT_TORCH = """
+import importlib.abc, sys
+
+class NoTorch(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "diffusers"):
+            raise ImportError(f"the onnx backend must not import {name}")
+        return None
+
+sys.meta_path.insert(0, NoTorch())
+from recad_core.cli import main
+status = main(["generate", "--backend", "onnx", "--count", "2", "--steps", "2", "--format", "json",
+               "--out", sys.argv[1]])
+print(status, "torch" in sys.modules, "diffusers" in sys.modules)
+"""
+
+
+def test_the_onnx_backend_generates_with_torch_and_diffusers_unimportable(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, "-c", _WITHOUT_TORCH, str(tmp_path / "out")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split()[-3:] == ["0", "False", "False"]
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["valid"] == 2
+
+
+# --- the committed graphs --------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", bundled.NAMES)
+def test_exporting_the_committed_weights_again_gives_the_committed_graphs(name: str, tmp_path: Path) -> None:
+    committed = bundled.model(name).folder
+    listed = json.loads((committed / INDEX_FILE).read_text())["onnx"]
+    for graph, entry in listed.items():  # recorded from the weights committed beside them
+        assert entry["source_sha256"] == sha256((committed / entry["source"]).read_bytes()), graph
+    root = tmp_path / name
+    shutil.copytree(committed, root, ignore=shutil.ignore_patterns("onnx"))
+    assert export_onnx(root) == listed
+    for graph, entry in listed.items():
+        assert (root / entry["file"]).read_bytes() == (committed / entry["file"]).read_bytes(), graph

@@ -1,5 +1,6 @@
-"""The model and generation with it: the networks' arrays (`encoding`), the torch networks
-(`networks/`), noise and sampling (`diffusion`), the retrieval database (`retrieval`), the
+"""The model and generation with it: the networks' arrays (`encoding`), the networks behind
+one interface (`backend`) as torch modules (`networks/`) or ONNX Runtime sessions
+(`onnx_networks`), noise and sampling (`diffusion`), the retrieval database (`retrieval`), the
 bundled models by name (`bundled`), pulling and holding parts together (`connect`),
 `RecadPipeline` (`pipeline`), which loads them all and runs one generate call, and sketch
 interpolation with it (`interpolation`).

@@ -367,7 +367,8 @@ def test_resume_compares_the_stored_options(capsys, weights: Path, tmp_path: Pat
     out = tmp_path / "out"
     first = generate(capsys, weights, out, "--guidance", "z:union", count=4)
     stored = json.loads((out / ".progress.json").read_text())["options"]
-    assert stored == {k: v for k, v in first["options"].items() if k != "weights"}
+    # the model and what ran it are recorded beside the options, not compared on resume
+    assert stored == {k: v for k, v in first["options"].items() if k not in ("weights", "backend")}
     assert (stored["steps"], stored["sampler"], stored["guidance"], stored["boxes"]) == (2, "pndm", "z:union", None)
     rc, _, err = run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights,
                      "--steps", 3, "--batch-size", 4, "--guidance", "z:union", "--resume")

@@ -102,13 +102,14 @@ def backends() -> dict[str, RecadPipeline]:
     return {name: RecadPipeline.from_pretrained(backend=name) for name in ("onnx", "torch")}
 
 
-@pytest.mark.parametrize("conditioning, count, at_least", [
-    (Conditioning(), 16, 15),
-    (read_boxes(TABLE), 8, 7),
-], ids=["noise", "table boxes"])
-def test_the_onnx_backend_makes_the_torch_backend_s_parts(backends, conditioning: Conditioning, count: int,
-                                                           at_least: int) -> None:
-    sampling = Sampling()
+@pytest.mark.parametrize("conditioning, mode, count, at_least", [
+    (Conditioning(), "retrieval", 16, 15),
+    (Conditioning(), "contour", 16, 15),  # the decoded rasters themselves
+    (read_boxes(TABLE), "retrieval", 8, 7),
+], ids=["noise", "noise, contours", "table boxes"])
+def test_the_onnx_backend_makes_the_torch_backend_s_parts(backends, conditioning: Conditioning, mode: str,
+                                                           count: int, at_least: int) -> None:
+    sampling = Sampling(mode=mode)
     judge = Judge.of(sampling, conditioning)
     drawn = {name: pipeline.generate(count=count, seed=0, sampling=sampling, conditioning=conditioning, judge=judge)
              for name, pipeline in backends.items()}

@@ -97,7 +97,8 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
     out.mkdir()
     for i in range(12):  # stale files from an earlier run must not stand for invalid models
         (out / f"{i}.recad.json").write_text("stale")
-    summary = generate(capsys, weights, out, "--max-candidates", "1")  # one candidate: some models get no part
+    # one candidate each: some models of seed 11 get no part
+    summary = generate(capsys, weights, out, "--max-candidates", "1", seed=11)
     assert summary["total"] == 12
     assert summary["valid"] + sum(summary["invalid"].values()) == summary["total"]
     assert summary["draw_limit_reached"] == sum(summary["invalid"].values())
@@ -114,7 +115,7 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
         assert read_back((out / f"{i}.stl").read_bytes(), "stl")[1] is None
     # a model kept at its first candidate is the one RecadPipeline.generate makes for the whole count
     pipeline = RecadPipeline.from_pretrained(weights)
-    direct = pipeline.generate(count=12, seed=1, sampling=Sampling(steps=2, batch_size=4))
+    direct = pipeline.generate(count=12, seed=11, sampling=Sampling(steps=2, batch_size=4))
     first = [i for i in valid if load(out / f"{i}.recad.json").provenance["candidate"] == 0]
     assert first
     for i in first:
@@ -123,10 +124,10 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
 
 def test_a_rejected_candidate_of_any_reason_is_drawn_again_so_count_parts_are_made(capsys, weights: Path,
                                                                                     tmp_path: Path) -> None:
-    once = generate(capsys, weights, tmp_path / "once", "--max-candidates", "1")
+    once = generate(capsys, weights, tmp_path / "once", "--max-candidates", "1", seed=11)
     unmade = {f["index"] for f in once["failures"]}
     assert unmade and set(once["invalid"]) - {"pieces"}  # random weights: some first candidates are not valid parts
-    summary = generate(capsys, weights, tmp_path / "again")
+    summary = generate(capsys, weights, tmp_path / "again", seed=11)
     assert summary["valid"] == summary["total"] == 12 and summary["draw_limit_reached"] == 0
     c = summary["candidates"]
     assert c["drawn"] == 12 + sum(c["dropped"].values())
@@ -441,7 +442,7 @@ def test_the_rule_keeps_one_piece_parts_drawn_again_from_each_models_own_stream(
 
 
 def test_one_candidate_per_model_when_the_bound_is_one(capsys, weights: Path, tmp_path: Path) -> None:
-    summary = generate(capsys, weights, tmp_path / "out", "--max-candidates", 1, count=12)
+    summary = generate(capsys, weights, tmp_path / "out", "--max-candidates", 1, count=12, seed=11)
     assert summary["candidates"]["drawn"] == 12 and set(summary["candidates"]["kept_at"]) <= {"1"}
     assert summary["options"]["max_candidates"] == 1 and summary["options"]["allow_pieces"] is False
     # each model drew one candidate: a model with no part is its one rejected candidate, by the same reason

@@ -337,7 +337,7 @@ class RecadPipeline:
                         drawn.dropped[drawn.verdict.reason] += 1
                         again.append(i)
                 self._lap("geometry", clock)
-                pending = again if judge is not first_candidate else []
+                pending = again
             out += [batch[i] for i in indices]
         return out
 

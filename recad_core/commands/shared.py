@@ -152,7 +152,8 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
                        help=f"{prefix}{help}{elsewhere.shown(dest, value)}", **kwargs)
 
     option("--steps", defaults.STEPS, "sampling steps", type=positive_int, metavar="K")
-    option("--sampler", defaults.SAMPLER, "the diffusers scheduler that samples", choices=[s.value for s in Sampler])
+    option("--sampler", defaults.SAMPLER, "the sampler (each is diffusers' scheduler of that name, step for step)",
+           choices=[s.value for s in Sampler])
     option("--mode", defaults.MODE, "sketches from the nearest training sketch's curves, or the decoded raster's "
                                      "contours", choices=[m.value for m in Mode])
     option("--batch-size", defaults.BATCH_SIZE, "models per batch", type=positive_int, metavar="B")

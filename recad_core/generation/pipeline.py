@@ -37,7 +37,7 @@ from ..errors import RecadFileError, ValidationError
 from ..fileio import write_atomic
 from ..options import Conditioning, Mode, Sampling
 from ..part.boxes import Direction, ExtrusionBox, Op
-from ..part.model import Extrusion
+from ..part.model import CADModel, Extrusion
 from ..part.recad_json import read_json
 from ..part.sketch import Sketch
 from . import encoding as enc
@@ -63,7 +63,7 @@ NETWORKS = ("vae", "box_denoiser", "sketch_denoiser")
 STAGES = ("boxes", "sketches", "decode", "geometry")
 
 #: judge(candidate) -> Verdict (`judge.Judge` is the one a run uses).
-Judge = Callable[[Generated], Verdict]
+JudgeFunction = Callable[[Generated], Verdict]
 
 
 @dataclass
@@ -79,7 +79,7 @@ class Drawn:
     dropped: Counter = field(default_factory=Counter)
 
     @property
-    def model(self):
+    def model(self) -> CADModel | None:
         """The kept model, or None."""
         return self.candidate.model if self.verdict.accepted else None
 
@@ -202,7 +202,7 @@ class RecadPipeline:
         write_schedule(self.schedule, root / COMPONENTS["scheduler"])
         self.retrieval.save(root / COMPONENTS["retrieval"])
         write_index(root, self.n_max)
-        export_onnx(root)
+        export_onnx(root, networks=self.networks if self.device == "cpu" else None)  # traced on the CPU
 
     # --- the pieces ---------------------------------------------------------------------
 
@@ -304,7 +304,7 @@ class RecadPipeline:
             self._guidance_choices(at_least=len(conditioning.complete) + 1)
 
     def generate(self, *, count: int, start: int = 0, seed: int = defaults.SEED, sampling: Sampling = Sampling(),
-                 conditioning: Conditioning = Conditioning(), judge: Judge | None = None) -> list[Drawn]:
+                 conditioning: Conditioning = Conditioning(), judge: JudgeFunction | None = None) -> list[Drawn]:
         """Models start .. start+count-1 of `seed`, in batches of `sampling.batch_size`. Each
         batch samples candidate 0 of all its models, then candidate 1 of those the judge
         turned away, and so on, up to `sampling.max_candidates`; without a judge, each model

@@ -86,12 +86,14 @@ def graph_bytes(name: str, module: nn.Module, inputs: tuple[torch.Tensor, ...]) 
     return buffer.getvalue()
 
 
-def export_onnx(root: str | Path) -> dict[str, dict]:
-    """Every graph of the pipeline folder `root`, from the safetensors it holds, into
-    root/onnx/, and their entries into its index; returns the entries."""
+def export_onnx(root: str | Path, *, networks: TorchNetworks | None = None) -> dict[str, dict]:
+    """Every graph of the pipeline folder `root`, from the safetensors it holds (or from
+    `networks`, those it was just saved from), into root/onnx/, and their entries into its
+    index; returns the entries."""
     root = Path(root)
     index = read_index(root)
-    networks = TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}, device="cpu")
+    if networks is None:
+        networks = TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}, device="cpu")
     entries = {}
     for name, (module, inputs) in _traced(networks).items():
         write_atomic(root / ONNX_DIR / f"{name}.onnx", graph_bytes(name, module, inputs))

@@ -2,9 +2,9 @@
 
 Registration has two phases so that it stays light and never fails for a missing package:
 the properties, preferences, panel and box operator (and its Add menu entry) always
-register; the generation operators (and File > Export) register only when torch, OpenCV,
-manifold3d and diffusers can be found (found, not imported: torch and the model load on
-first use). Without them the panel and the preferences say what is missing.
+register; the generation operators (and File > Export) register only when ONNX Runtime,
+OpenCV, manifold3d, trimesh and safetensors can be found (found, not imported: the model loads
+on first use). Without them the panel and the preferences say what is missing.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ BASE_CLASSES = (RECAD_OT_add_extrusion_box,)
 
 
 def generation_classes() -> tuple:
-    """The operators that need torch, OpenCV and manifold3d (imported on call)."""
+    """The operators that need the model and the geometry core (`deps.REQUIRED`; imported on call)."""
     from .apply_sketch_edit import RECAD_OT_apply_sketch_edit
     from .autocomplete import RECAD_OT_autocomplete
     from .edit_sketch import RECAD_OT_edit_sketch

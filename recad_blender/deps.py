@@ -7,8 +7,6 @@ import importlib.util
 
 #: import name -> the package a user installs.
 REQUIRED = {
-    "torch": "torch",
-    "diffusers": "diffusers",
     "safetensors": "safetensors",
     "onnxruntime": "onnxruntime",
     "cv2": "opencv-contrib-python-headless",

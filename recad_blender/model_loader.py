@@ -1,11 +1,12 @@
-"""The model, loaded on first use (the weights are heavy, and torch where it runs them) and kept
-for the session."""
+"""The model, loaded on first use (the networks' sessions take a moment, torch's import longer
+where the torch backend runs them) and kept for the session."""
 
 from __future__ import annotations
 
 import os
 
 from ..recad_core.errors import RecadFileError
+from ..recad_core.extras import require
 from ..recad_core.generation import bundled
 from ..recad_core.generation.backend import resolve_backend
 from .preferences import Settings
@@ -19,6 +20,7 @@ def pipeline(settings: Settings):
     threads = settings.threads or os.cpu_count() or 1
     folder = settings.weights or str(bundled.installed_folder(settings.model))
     if resolve_backend(settings.backend, settings.device) == "torch":
+        require("torch", "the torch backend")
         import torch
 
         torch.set_num_threads(threads)

@@ -1,4 +1,4 @@
-"""Add-on preferences (model, device, sampling steps, sketch mode, weights, pieces) and the settings
+"""Add-on preferences (model, device, backend, sampling steps, sketch mode, weights, pieces) and the settings
 every RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
 the same the command line uses."""
 
@@ -23,6 +23,10 @@ SKETCH_MODES = [
 MODELS = [(m.name, m.name, f"Trained on {m.trained_on}. {m.licence}") for m in bundled.MODELS.values()]
 MODEL_DESCRIPTION = f"The bundled model that generates (when Weights is empty). {bundled.choosing_help()}"
 DEVICES = [("CPU", "CPU", "Run the model on the CPU"), ("CUDA", "CUDA", "Run the model on an NVIDIA GPU")]
+#: What runs the networks (`backend.BACKENDS`, in its order).
+BACKENDS = [("AUTO", "Automatic", "ONNX Runtime on the CPU, torch on CUDA"),
+            ("ONNX", "ONNX Runtime", "The networks' ONNX graphs in ONNX Runtime (CPU only; bundled)"),
+            ("TORCH", "torch", "The networks in torch (CPU or CUDA); needs torch and diffusers in Blender's Python")]
 #: Pixels along the longer side of a sketch image prepared for painting.
 PAINT_RESOLUTION = 256
 #: CPU threads for the model: the few models an action samples gain little from more, and
@@ -40,7 +44,7 @@ class Settings:
 
     model: str = defaults.MODEL
     device: str = defaults.DEVICE
-    backend: str = defaults.BACKEND  # no preference yet: the batch command's --backend
+    backend: str = defaults.BACKEND
     steps: int = defaults.STEPS
     mode: str = defaults.MODE
     weights: str = ""  # empty: the bundled `model`
@@ -59,6 +63,8 @@ class RecadPreferences(bpy.types.AddonPreferences):
     model: EnumProperty(name="Model", items=MODELS, default=defaults.MODEL, description=MODEL_DESCRIPTION)
     device: EnumProperty(name="Device", items=DEVICES, default=defaults.DEVICE.upper(),
                          description="Where the model runs")
+    backend: EnumProperty(name="Backend", items=BACKENDS, default=defaults.BACKEND.upper(),
+                          description="What runs the model's networks (the same parts either way)")
     steps: IntProperty(name="Sampling steps", default=defaults.STEPS, min=2, max=1000,
                        description="Sampling steps per stage: fewer is faster, more is closer to the trained model")
     sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default=defaults.MODE.upper(),
@@ -91,6 +97,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
             layout.label(text=STEP_HINT, icon="INFO")
         layout.prop(self, "model")
         layout.prop(self, "device")
+        layout.prop(self, "backend")
         layout.prop(self, "steps")
         layout.prop(self, "sketch_mode")
         layout.prop(self, "weights_path")
@@ -106,7 +113,7 @@ def settings(context=None) -> Settings:
     prefs = getattr(addon, "preferences", None)
     if prefs is None:
         return Settings()
-    return Settings(model=prefs.model, device=prefs.device.lower(), steps=prefs.steps,
+    return Settings(model=prefs.model, device=prefs.device.lower(), backend=prefs.backend.lower(), steps=prefs.steps,
                     mode=prefs.sketch_mode.lower(),
                     weights=bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "",
                     paint_resolution=prefs.paint_resolution, threads=prefs.threads, allow_pieces=prefs.allow_pieces)

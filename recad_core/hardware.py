@@ -14,12 +14,12 @@ def hardware() -> dict:
     return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
 
 
-def torch_hardware(device: str) -> dict:
-    """`hardware()` plus torch's version, its threads, the device and, on CUDA, the GPU's name."""
-    import torch
-
-    facts = {**hardware(), "torch": torch.__version__, "torch_threads": torch.get_num_threads(), "device": device}
+def device_hardware(device: str) -> dict:
+    """`hardware()` plus the device and, on CUDA, the GPU's name (torch is imported only then)."""
+    facts = {**hardware(), "device": device}
     if device.startswith("cuda"):
+        import torch
+
         facts["gpu"] = torch.cuda.get_device_name(torch.device(device))
     return facts
 
@@ -27,7 +27,8 @@ def torch_hardware(device: str) -> dict:
 def describe(facts: dict) -> str:
     """One line for the end of a benchmark table."""
     text = f"hardware: {facts['cpu_count']} CPUs, {facts['platform']}, Python {facts['python']}"
-    if "torch" in facts:
-        device = facts["device"] + (f" ({facts['gpu']})" if "gpu" in facts else "")
-        text += f", torch {facts['torch']} on {device}"
+    if "device" in facts:
+        text += f", on {facts['device']}" + (f" ({facts['gpu']})" if "gpu" in facts else "")
+    if "backend" in facts:
+        text += f", networks in {facts['backend']} {facts['version']} ({facts['threads']} threads)"
     return text

@@ -2,8 +2,10 @@
 with one thread (OMP_NUM_THREADS=1):
 
 - register(): enabling the installed extension in a fresh process (cold imports), median of N;
-- recad.generate_from_boxes on the 5-box table layout (examples/table_boxes.json): the first call (loads the model) and
-  the median of warm calls;
+- recad.generate_from_boxes on the 5-box table layout (examples/table_boxes.json), with each
+  backend in its own fresh process: the cold first generation (enabling the extension, then the
+  first call, which loads the model: ONNX Runtime's sessions, or torch's import and modules),
+  the first call alone, and the median of warm calls;
 - recad.edit_sketch (canvas, image at the paint resolution, Texture Paint) and
   recad.apply_sketch_edit (contours of a painted disc, the extrusion and the result rebuilt and
   checked) on the table top: warm (after one untimed round), median of N rounds, 1 thread;
@@ -39,18 +41,23 @@ def child_register() -> dict:
     return {"register_s": seconds, "torch_imported": "torch" in sys.modules}
 
 
-def child_generate(runs: int) -> dict:
+def child_generate(runs: int, backend: str) -> dict:
     import bpy
     import addon_utils  # importable once bpy is
 
+    layout = ROOT / "examples" / "table_boxes.json"
+    clock = time.perf_counter()
     addon_utils.enable(PKG, default_set=True)
-    sys.modules[PKG].recad_blender.command.add_boxes_from_json(bpy.context, ROOT / "examples" / "table_boxes.json")
+    enabled = time.perf_counter() - clock
+    bpy.context.preferences.addons[PKG].preferences.backend = backend.upper()
+    sys.modules[PKG].recad_blender.command.add_boxes_from_json(bpy.context, layout)
     times = []
     for _ in range(runs + 1):
         clock = time.perf_counter()
         assert bpy.ops.recad.generate_from_boxes() == {"FINISHED"}
         times.append(time.perf_counter() - clock)
-    return {"first_call_s": times[0], "warm_median_s": statistics.median(times[1:])}
+    return {"cold_s": enabled + times[0], "first_call_s": times[0], "warm_median_s": statistics.median(times[1:]),
+            "torch_imported": "torch" in sys.modules}
 
 
 def child_sketch(runs: int) -> dict:
@@ -87,10 +94,13 @@ def child_sketch(runs: int) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--backends", nargs="+", default=["onnx", "torch"], choices=["onnx", "torch"],
+                        help="the backends whose generation is timed (default both)")
     parser.add_argument("--child", choices=sorted(CHILDREN), help=argparse.SUPPRESS)
+    parser.add_argument("--backend", default="onnx", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(CHILDREN[args.child](args.runs)))
+        print(json.dumps(CHILDREN[args.child](args)))
         return 0
     sys.path.insert(0, str(ROOT / "scripts"))
     from build_extension import build
@@ -102,18 +112,17 @@ def main() -> int:
                "enable_on_install=False)" % str(zip_path))
     subprocess.run([sys.executable, "-c", install], env=env, check=True, capture_output=True)
 
-    def child(kind: str) -> dict:
-        done = subprocess.run([sys.executable, __file__, "--child", kind, "--runs", str(args.runs)], env=env,
-                              capture_output=True, text=True, check=True)
+    def child(kind: str, backend: str = "onnx") -> dict:
+        done = subprocess.run([sys.executable, __file__, "--child", kind, "--runs", str(args.runs), "--backend",
+                               backend], env=env, capture_output=True, text=True, check=True)
         return json.loads(done.stdout.strip().splitlines()[-1])
 
     registers = [child("register") for _ in range(args.runs)]
-    generate = child("generate")
+    generate = {backend: child("generate", backend) for backend in args.backends}
     sketch = child("sketch")
     result = {"register_median_s": statistics.median(r["register_s"] for r in registers),
               "register_imports_torch": any(r["torch_imported"] for r in registers),
-              "generate_from_boxes_first_s": generate["first_call_s"],
-              "generate_from_boxes_warm_median_s": generate["warm_median_s"],
+              "generate_from_boxes": generate,
               "edit_sketch_warm_median_s": sketch["edit_sketch_warm_median_s"],
               "apply_sketch_edit_warm_median_s": sketch["apply_sketch_edit_warm_median_s"],
               "sketch_image_px": sketch["image"],
@@ -122,7 +131,8 @@ def main() -> int:
     return 0
 
 
-CHILDREN = {"register": lambda runs: child_register(), "generate": child_generate, "sketch": child_sketch}
+CHILDREN = {"register": lambda args: child_register(), "generate": lambda args: child_generate(args.runs, args.backend),
+            "sketch": lambda args: child_sketch(args.runs)}
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -9,7 +9,7 @@ are built for, and the zip is built and then validated.
     python scripts/build_extension.py                 # dist/recad-<version>-linux_x64-py311.zip
     python scripts/build_extension.py --with-step     # ...-py311-step.zip: also OCP, for STEP export
     python scripts/build_extension.py --no-wheels     # dist/recad-<version>-nowheels.zip
-    python scripts/build_extension.py --python 3.13 --torch /path/torch-...-cp313-...whl
+    python scripts/build_extension.py --python 3.13   # ...-py313.zip, for Blender 5.1 and later
 """
 
 from __future__ import annotations
@@ -52,39 +52,32 @@ def blender_ext_tool() -> Path:
     return found[-1]
 
 
-def requirements(python: str, torch: str | None, *, with_step: bool = False) -> list[str]:
-    """The core's pinned dependencies (and the `step` extra's); torch as its CPU build (or
-    the given wheel file)."""
+def requirements(python: str, *, with_step: bool = False) -> list[str]:
+    """The core's pinned dependencies (and the `step` extra's): no torch, the extension runs
+    the networks in ONNX Runtime."""
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     deps = project["dependencies"] + (project["optional-dependencies"]["step"] if with_step else [])
     out = []
     for dep in deps:
         name = dep.split("==")[0].strip().lower()
-        if name == "torch":
-            out.append(torch or f"{dep}+cpu")
-        elif name in PROVIDED_BY_BLENDER and python != "3.11":
+        if name in PROVIDED_BY_BLENDER and python != "3.11":
             out.append(name)  # resolved only to satisfy the others, then left out; the pin is 3.11's
         else:
             out.append(dep)
     return out
 
 
-def download_wheels(reqs: list[str], python: str, dest: Path, extra_index: str | None,
-                    platforms: tuple[str, ...] = LINUX_X64) -> list[Path]:
+def download_wheels(reqs: list[str], python: str, dest: Path, platforms: tuple[str, ...] = LINUX_X64) -> list[Path]:
     """Binary wheels of `reqs` and their dependencies for CPython `python` on Linux x86_64."""
     tag = python.replace(".", "")
     cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--only-binary=:all:", "--dest", str(dest),
            "--python-version", python, "--implementation", "cp", "--abi", f"cp{tag}"]
     for platform in platforms:
         cmd += ["--platform", platform]
-    if extra_index:
-        cmd += ["--extra-index-url", extra_index]
     result = subprocess.run(cmd + reqs, capture_output=True, text=True)
     if result.returncode != 0:
-        hint = ("a CPU build of torch for this Python: pass --torch PATH_TO_WHEEL, or --extra-index-url "
-                "https://download.pytorch.org/whl/cpu")
         errors = [ln for ln in result.stderr.splitlines() if ln.startswith("ERROR")]
-        raise SystemExit("error: pip could not download the wheels\n" + "\n".join(errors) + f"\nneeded: {hint}")
+        raise SystemExit("error: pip could not download the wheels\n" + "\n".join(errors))
     return sorted(p for p in dest.glob("*.whl") if p.name.split("-")[0].lower() not in PROVIDED_BY_BLENDER)
 
 
@@ -122,8 +115,7 @@ def run_tool(*args: str) -> None:
         raise SystemExit(f"error: blender_ext.py {args[0]} failed:\n{result.stdout}{result.stderr}")
 
 
-def build(out: Path, *, python: str = "3.11", wheels: bool = True, torch: str | None = None,
-          extra_index: str | None = None, with_step: bool = False) -> Path:
+def build(out: Path, *, python: str = "3.11", wheels: bool = True, with_step: bool = False) -> Path:
     """Build and validate the zip (`with_step`: OCP's wheels too, for STEP export); returns
     its path."""
     if wheels and python not in BLENDERS_BY_PYTHON:
@@ -139,8 +131,8 @@ def build(out: Path, *, python: str = "3.11", wheels: bool = True, torch: str | 
         found: list[Path] = []
         if wheels:
             (scratch / "download").mkdir()
-            found = download_wheels(requirements(python, torch, with_step=with_step), python, scratch / "download",
-                                    extra_index, STEP_LINUX_X64 if with_step else LINUX_X64)
+            found = download_wheels(requirements(python, with_step=with_step), python, scratch / "download",
+                                    STEP_LINUX_X64 if with_step else LINUX_X64)
         (scratch / "recad").mkdir()
         stage(scratch / "recad", found, python)
         run_tool("build", "--source-dir", str(scratch / "recad"), "--output-filepath", str(target))
@@ -152,16 +144,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "dist", help="output folder (default dist/)")
     parser.add_argument("--python", default="3.11", help="Blender's Python: 3.11 for Blender 4.2-5.0 "
-                        "(tested), 3.13 for Blender 5.1+ (needs --torch)")
+                        "(tested), 3.13 for Blender 5.1+")
     parser.add_argument("--no-wheels", action="store_true", help="leave the dependencies out (for a "
                         "Blender whose Python already has them, and for the tests)")
     parser.add_argument("--with-step", action="store_true", help="bundle OCP (the step extra) too, so Export "
                         "Result offers STEP (about 68 MB more; needs glibc >= 2.31)")
-    parser.add_argument("--torch", help="torch requirement or wheel file (default: the pinned CPU build)")
-    parser.add_argument("--extra-index-url", help="an extra package index for pip (e.g. PyTorch's CPU index)")
     args = parser.parse_args(argv)
-    path = build(args.out, python=args.python, wheels=not args.no_wheels, torch=args.torch,
-                 extra_index=args.extra_index_url, with_step=args.with_step)
+    path = build(args.out, python=args.python, wheels=not args.no_wheels, with_step=args.with_step)
     print(f"{path} ({path.stat().st_size / 2**20:.1f} MiB)")
     return 0
 

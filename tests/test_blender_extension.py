@@ -73,7 +73,7 @@ def test_the_model_preference_offers_the_bundled_models_with_their_terms_and_a_c
         loader.forget()
 
 
-def test_without_torch_only_the_base_registers_and_says_what_is_missing(blender, monkeypatch, capsys):
+def test_without_a_generation_package_only_the_base_registers_and_says_what_is_missing(blender, monkeypatch, capsys):
     pkg = package()
     deps = sys.modules[f"{PKG}.recad_blender.deps"]
     pkg.unregister()

@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 import trimesh
 
 from recad_core import defaults
@@ -48,7 +47,7 @@ def brute_force(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def test_exact_search_finds_the_brute_force_minima_both_ways(clouds, one_torch_thread):
+def test_exact_search_finds_the_brute_force_minima_both_ways(clouds):
     a, b = clouds
     d = brute_force(a, b)
     found = nearest_matches(a, b, candidates=None, workers=1)
@@ -58,7 +57,7 @@ def test_exact_search_finds_the_brute_force_minima_both_ways(clouds, one_torch_t
     assert found.exact_pairs < d.size  # the bounds skipped some pairs
 
 
-def test_estimate_search_is_brute_force_when_every_pair_is_a_candidate(clouds, one_torch_thread):
+def test_estimate_search_is_brute_force_when_every_pair_is_a_candidate(clouds):
     a, b = clouds
     d = brute_force(a, b)
     found = nearest_matches(a, b, candidates=max(d.shape), workers=2)
@@ -67,7 +66,7 @@ def test_estimate_search_is_brute_force_when_every_pair_is_a_candidate(clouds, o
     assert found.exact_pairs == d.size
 
 
-def test_default_estimate_search_agrees_with_the_exact_one_on_real_parts(clouds, one_torch_thread):
+def test_default_estimate_search_agrees_with_the_exact_one_on_real_parts(clouds):
     a, b = clouds
     d = brute_force(a, b)
     found = nearest_matches(a, b, workers=1)  # 4 candidates per row and column
@@ -76,27 +75,27 @@ def test_default_estimate_search_agrees_with_the_exact_one_on_real_parts(clouds,
     assert found.col_min.mean() == pytest.approx(d.min(axis=0).mean(), rel=1e-3)
 
 
-def test_bounds_never_exceed_the_chamfer_distance_and_estimates_follow_it(clouds, one_torch_thread):
+def test_bounds_never_exceed_the_chamfer_distance_and_estimates_follow_it(clouds):
     a, b = clouds
     rng = np.random.default_rng(5)
     noise = np.clip(a + rng.normal(scale=0.05, size=a.shape), -1, 1).astype(np.float32)  # off-node points too
     for x in (a, noise):
         d = brute_force(x, b)
         cx, cb = Clouds(x, workers=1), Clouds(b, workers=1)
-        bounds, estimates = pair_bounds(cx, cb).numpy(), pair_estimates(cx, cb).numpy()
+        bounds, estimates = pair_bounds(cx, cb), pair_estimates(cx, cb)
         assert (bounds <= d * (1 + 1e-5)).all()
         assert bounds.mean() > 0.3 * d.mean()
         assert np.corrcoef(estimates.ravel(), d.ravel())[0, 1] > 0.95
 
 
-def test_identical_sets_cover_everything_at_zero_distance(clouds, one_torch_thread):
+def test_identical_sets_cover_everything_at_zero_distance(clouds):
     a, _ = clouds
     found = nearest_matches(a, a, candidates=None, workers=1)
     assert np.array_equal(found.row_arg, np.arange(len(a)))
     assert np.allclose(found.col_min, 0.0, atol=1e-7)
 
 
-def test_matches_do_not_depend_on_the_order_of_points(clouds, one_torch_thread):
+def test_matches_do_not_depend_on_the_order_of_points(clouds):
     a, b = clouds
     rng = np.random.default_rng(3)
     shuffled = np.stack([x[rng.permutation(len(x))] for x in a])
@@ -108,12 +107,13 @@ def test_matches_do_not_depend_on_the_order_of_points(clouds, one_torch_thread):
 
 
 def test_the_cuda_path_chamfer_matches_brute_force(clouds):
+    pytest.importorskip("torch", reason="the CUDA path's exact pairs are torch's (the torch extra)")
     a, b = clouds
-    got = _chamfer_torch(torch.as_tensor(a[0]), torch.as_tensor(b)).numpy()
+    got = _chamfer_torch(a[0], b, "cpu")
     np.testing.assert_allclose(got, brute_force(a[:1], b)[0], rtol=1e-4)
 
 
-def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(parts, one_torch_thread):
+def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(parts):
     same = models_set("same", parts[:10])
     result = evaluate([same], [same], Protocol(points=POINTS, runs=2, n_ref=10, candidates=None))
     row = result["tables"][0]["rows"][0]
@@ -122,7 +122,7 @@ def test_a_set_evaluated_against_itself_has_full_coverage_and_zero_mmd_and_jsd(p
     assert result["protocol"]["normalization"] == "centred, divided by max |p|"
 
 
-def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts, one_torch_thread):
+def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts):
     gen, ref = models_set("gen", parts[:8]), models_set("ref", parts[8:30])
     result = evaluate([gen], [ref], Protocol(points=POINTS, runs=3, n_ref=6, center=False), train_keys=set())
     row = result["tables"][0]["rows"][0]
@@ -133,7 +133,7 @@ def test_runs_draw_reference_subsets_and_report_mean_and_spread(parts, one_torch
     assert result["protocol"]["normalization"] == "divided by max |p| (not centred)"
 
 
-def test_a_rows_figures_do_not_depend_on_the_other_rows_of_the_table(parts, one_torch_thread):
+def test_a_rows_figures_do_not_depend_on_the_other_rows_of_the_table(parts):
     gen, other, ref = models_set("gen", parts[:12]), models_set("other", parts[12:20]), models_set("ref", parts[20:])
     protocol = Protocol(points=POINTS, runs=2, n_ref=6, n_gen=5)
     alone = evaluate([gen], [ref], protocol)["tables"][0]["rows"][0]
@@ -209,7 +209,7 @@ def test_resampling_the_training_set_is_never_novel_and_random_boxes_use_its_ske
     assert [len(m) for m in random_boxes_baseline(train, 5, 1)] == [len(m) for m in random_boxes_baseline(train, 5, 1)]
 
 
-def test_recad_evaluate_writes_the_table_and_its_protocol(tmp_path, parts, capsys, one_torch_thread):
+def test_recad_evaluate_writes_the_table_and_its_protocol(tmp_path, parts, capsys):
     gen, ref, train = tmp_path / "gen", tmp_path / "ref", tmp_path / "train"
     for folder, chosen in ((gen, parts[:6]), (ref, parts[6:14]), (train, parts[:3] + parts[14:20])):
         folder.mkdir()
@@ -244,7 +244,7 @@ def test_recad_evaluate_refuses_missing_inputs(tmp_path, capsys):
     assert capsys.readouterr().err.count("recad: error:") == 3
 
 
-def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, one_torch_thread):
+def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts):
     ref = tmp_path / "ref"
     ref.mkdir()
     for i, m in enumerate(parts[:6]):
@@ -262,7 +262,7 @@ def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts, on
     assert row["Valid"] == pytest.approx(100 * (c["drawn"] - c["invalid"]) / c["drawn"])
 
 
-def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, capsys, one_torch_thread):
+def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "evaluate", "--count", "10", "--n-ref", "6", "--runs", "2", "--points", "100",
                  "--json", str(out)]) == 0
@@ -270,7 +270,7 @@ def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, c
     assert "evaluation protocol: 10 generated vs 6 references" in text and "hardware:" in text
     result = json.loads(out.read_text())
     assert (result["generated"], result["reference"], len(result["runs"])) == (10, 6, 2)
-    assert result["protocol"]["points"] == 100 and result["hardware"]["torch_threads"] == 1
+    assert result["protocol"]["points"] == 100 and result["hardware"]["device"] == "cpu"
     for run in result["runs"]:
         assert run["exact_pairs"] <= run["all_pairs"] == 10 * 6
         assert {"sampling", "fields", "estimates", "exact", "total"} <= run.keys()

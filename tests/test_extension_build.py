@@ -37,20 +37,19 @@ def test_wheels_for_one_python_are_only_offered_to_the_blenders_that_run_it():
         build_extension.build(Path("unused"), python="3.12")
 
 
-def test_torch_is_asked_for_as_its_cpu_build_and_numpy_is_left_to_blender():
-    reqs = build_extension.requirements("3.11", None)
-    assert "torch==2.13.0+cpu" in reqs and "numpy==1.26.4" in reqs  # numpy: resolved, then not bundled
-    other = build_extension.requirements("3.13", "/w/torch-2.13.0+cpu-cp313-cp313-linux_x86_64.whl")
-    assert "/w/torch-2.13.0+cpu-cp313-cp313-linux_x86_64.whl" in other
-    assert "numpy" in other  # 1.26.4 has no 3.13 wheels; any numpy resolves the others
+def test_the_zip_asks_for_the_base_install_without_torch_and_leaves_numpy_to_blender():
+    reqs = build_extension.requirements("3.11")
+    assert "onnxruntime==1.30.0" in reqs and "numpy==1.26.4" in reqs  # numpy: resolved, then not bundled
+    assert not any(r.split("==")[0] in ("torch", "diffusers", "onnx") for r in reqs)
+    assert "numpy" in build_extension.requirements("3.13")  # 1.26.4 has no 3.13 wheels; any numpy resolves the others
 
 
 def test_with_step_adds_the_step_extras_pinned_ocp_and_the_default_does_not():
     step = tomllib.loads((Path(build_extension.ROOT) / "pyproject.toml").read_text())[
         "project"]["optional-dependencies"]["step"]
     assert step == ["cadquery-ocp-novtk==7.9.3.1.1"]
-    assert set(step) <= set(build_extension.requirements("3.11", None, with_step=True))
-    assert not set(step) & set(build_extension.requirements("3.11", None))
+    assert set(step) <= set(build_extension.requirements("3.11", with_step=True))
+    assert not set(step) & set(build_extension.requirements("3.11"))
     assert build_extension.STEP_LINUX_X64[0] == "manylinux_2_31_x86_64"  # OCP's oldest glibc
     assert "manylinux_2_31_x86_64" not in build_extension.LINUX_X64  # the default zip stays as it was
     with pytest.raises(SystemExit, match="--with-step bundles OCP's wheels"):
@@ -69,11 +68,10 @@ def test_the_full_zip_bundles_the_wheels(full_zip):
     manifest = tomllib.loads(archive.read("blender_manifest.toml").decode())
     wheels = manifest["wheels"]
     names = {Path(w).name.split("-")[0].lower() for w in wheels}
-    assert {"torch", "opencv_contrib_python_headless", "manifold3d", "trimesh", "diffusers", "safetensors"} <= names
-    assert "numpy" not in names
+    assert {"onnxruntime", "opencv_contrib_python_headless", "manifold3d", "trimesh", "safetensors"} <= names
+    assert not names & {"numpy", "torch", "diffusers"}  # Blender's numpy; the networks run in ONNX Runtime
     assert {f"wheels/{Path(w).name}" for w in wheels} <= set(archive.namelist())
-    torch = next(Path(w).name for w in wheels if Path(w).name.startswith("torch-"))
-    assert "+cpu" in torch and "cp311" in torch
+    assert all("cp311" in w or "-py3-none-" in w or "abi3" in w for w in wheels)
     assert manifest["platforms"] == ["linux-x64"]
     assert (manifest["blender_version_min"], manifest["blender_version_max"]) == ("4.2.0", "5.1.0")
 
@@ -98,8 +96,9 @@ bpy.ops.extensions.package_install_files(filepath=sys.argv[1], repo="user_defaul
 pkg = "bl_ext.user_default.recad"
 assert pkg in bpy.context.preferences.addons, "not enabled"
 rc = sys.modules[pkg].cli_main(["generate", "--count", "2", "--out", sys.argv[2], "--no-preview"])
-import torch, cv2, manifold3d
-print(rc, *(m.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]) for m in (torch, cv2, manifold3d)))
+import onnxruntime, cv2, manifold3d
+print(rc, "torch" in sys.modules,
+      *(m.__file__.startswith(os.environ["BLENDER_USER_RESOURCES"]) for m in (onnxruntime, cv2, manifold3d)))
 """
 
 
@@ -115,5 +114,5 @@ def test_the_full_zip_generates_in_a_python_that_has_only_bpy(full_zip, tmp_path
     done = subprocess.run([str(bare), "-c", BARE_SCRIPT, str(full_zip), str(tmp_path / "out")], env=env,
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.split()[-4:] == ["0", "True", "True", "True"]
+    assert done.stdout.split()[-5:] == ["0", "False", "True", "True", "True"]
     assert len(json.loads((tmp_path / "out" / "summary.json").read_text())["files"]) == 2

@@ -69,7 +69,7 @@ def test_layers_import_only_downwards():
 
 
 #: recad_core's rooms and the rooms each may import (the base modules are everyone's).
-BASE = {"errors", "defaults", "fields", "fileio", "hardware"}
+BASE = {"errors", "extras", "defaults", "fields", "fileio", "hardware"}
 ROOMS = {
     "options": {"part"},
     "part": set(),

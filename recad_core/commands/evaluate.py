@@ -86,7 +86,7 @@ def _print_progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..evaluation import evaluate as ev
-    from ..hardware import torch_hardware
+    from ..hardware import device_hardware
 
     clock = time.perf_counter()
     protocol = protocol_of(args)
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"evaluating {', '.join(f'{m.name} ({m.valid} valid of {m.total})' for m in methods)} against "
           f"{', '.join(f'{r.name} ({r.valid} valid)' for r in references)}", flush=True)
     result = ev.evaluate(methods, references, protocol, train_keys, progress=_print_progress)
-    result["hardware"] = torch_hardware(args.device)
+    result["hardware"] = device_hardware(args.device)
     result["seconds"] = time.perf_counter() - clock
     print(ev.format_table(result), end="")
     print(f"total {result['seconds']:.0f} s")

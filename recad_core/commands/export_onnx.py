@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..extras import require
 from ..generation import bundled
 from .shared import UsageError, add_model_choice, model_name
 
@@ -19,6 +20,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require("torch", "recad export onnx")
     from ..generation.networks.onnx_export import export_onnx
 
     name = model_name(args)

@@ -4,12 +4,12 @@ split by design, each part checked against Fusion's volume, with a skip report."
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import time
 from pathlib import Path
 
 from .. import defaults
 from ..errors import ValidationError
+from ..extras import require
 from ..part.recad_json import read_json
 from .shared import UsageError, output_dir, positive_int, split_fractions
 
@@ -36,8 +36,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{src}: no such file or directory")
     table = read_json(Path(args.split), "--split ") if args.split else None
     out = output_dir(args.out)
-    if importlib.util.find_spec("scipy") is None:
-        raise UsageError("the Fusion 360 importer needs scipy: pip install 'recad[fusion360]'")
+    require("fusion360", "the Fusion 360 importer")
     from ..data.fusion360 import import_fusion360
 
     start = time.perf_counter()

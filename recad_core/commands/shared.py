@@ -16,6 +16,7 @@ from .. import defaults
 from ..data.dataset import iter_model_paths
 from ..data.splits import check_fractions
 from ..errors import RecadError, RecadFileError, ValidationError
+from ..extras import require
 from ..fileio import write_atomic
 from ..generation import bundled
 from ..generation.backend import BACKENDS, resolve_backend
@@ -171,6 +172,7 @@ def check_device(device: str) -> None:
     """A --device cuda without CUDA is the caller's mistake, said before anything loads."""
     if device != "cuda":
         return
+    require("torch", "--device cuda")
     import torch
 
     if not torch.cuda.is_available():

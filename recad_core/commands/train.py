@@ -12,6 +12,7 @@ import argparse
 from collections.abc import Callable
 
 from .. import defaults
+from ..extras import require
 from ..hardware import DEVICES
 from ..training import STAGES
 
@@ -81,6 +82,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require("torch", "recad train")
     from ..training import stages
     from ..training.loop import process_rank
 

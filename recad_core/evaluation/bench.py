@@ -8,8 +8,8 @@ both: vector profiles (LoopSource.AUTO on models that have them) and contour ext
 the rasters (LoopSource.CONTOUR). Each is timed for build_solid alone and for
 `validity.check_part` (build + STL bytes + strict read-back), the check `recad mesh` runs.
 Without a dataset the models are the synthetic generator's (`recad data synth`), drawn per
-(seed, index), so no data is needed. torch loads only for the generation and evaluation
-benchmarks.
+(seed, index), so no data is needed. torch loads only for the torch backend and the CUDA
+device.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from ..errors import ValidationError
 from ..geometry.pieces import piece_count
 from ..geometry.solid import LoopSource, build_solid
 from ..geometry.validity import check_part
-from ..hardware import describe, hardware, torch_hardware
+from ..hardware import describe, device_hardware, hardware
 from ..options import Conditioning, Sampler, Sampling
 from ..part.model import CADModel
 
@@ -140,7 +140,7 @@ def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed
     default = _timed_draw(pipeline, count, seed, sampling)[0]
     table = [default if k == sampling.steps else _timed_draw(pipeline, count, seed, replace(sampling, steps=k))[0]
              for k in steps_list]
-    return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed,
+    return {"hardware": {**hardware(), **pipeline.networks.runtime()}, "count": count, "seed": seed,
             "sampler": sampling.sampler.value, "mode": sampling.mode.value, "batch_size": sampling.batch_size,
             "allow_pieces": sampling.allow_pieces, "default": default, "table": table}
 
@@ -239,7 +239,7 @@ def bench_samplers(pipeline, reference, protocol, *, count: int = defaults.BENCH
         row["within_spread"] = within_spread(row, baseline)
     matching = [r for r in rows if r["within_spread"]]  # the baseline always is
     recommended = min(matching, key=lambda r: (r["steps"], r["MMD"]))
-    return {"hardware": torch_hardware(str(pipeline.device)), "count": count, "seed": seed, "runs": runs,
+    return {"hardware": {**hardware(), **pipeline.networks.runtime()}, "count": count, "seed": seed, "runs": runs,
             "mode": sampling.mode.value, "batch_size": sampling.batch_size, "allow_pieces": sampling.allow_pieces,
             "reference": {"name": reference.name, "models": reference.total, "valid": reference.valid},
             "protocol": protocol.describe(), "baseline": {"sampler": BASELINE[0].value, "steps": BASELINE[1]},
@@ -285,7 +285,7 @@ def bench_evaluate(protocol, *, count: int = defaults.BENCH_EVALUATE_COUNT, seed
     meshes = time.perf_counter() - clock
     result = evaluate([generated], [reference], protocol)
     runs = result["tables"][0]["rows"][0]["runs"]
-    return {"hardware": torch_hardware(protocol.device), "protocol": result["protocol"],
+    return {"hardware": device_hardware(protocol.device), "protocol": result["protocol"],
             "seconds_reference_clouds": result["tables"][0]["reference"]["seconds_clouds"],
             "generated": generated.valid, "reference": reference.valid, "seconds_meshes": meshes,
             "runs": [{"exact_pairs": r["exact_pairs"], "all_pairs": r["all_pairs"], **r["seconds"]} for r in runs],

@@ -38,7 +38,8 @@ search (`candidates` None; the default on CUDA, where exact pairs are cheap): a 
 takes exact distances in increasing bound order and stops when the next bound is not below
 the best exact distance found, so no skipped pair can be nearer and the minima and argmins
 are the brute-force ones. Exact distances are KD-tree nearest neighbours (OpenCV's FLANN
-single KD-tree, exact search) on the CPU and torch distances on CUDA.
+single KD-tree, exact search) on the CPU and torch distances on CUDA; the rest is numpy, so
+evaluation needs torch only for --device cuda.
 """
 
 from __future__ import annotations
@@ -53,7 +54,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import torch
 import trimesh
 
 from .. import defaults
@@ -229,64 +229,57 @@ def random_boxes_baseline(train: Sequence[CADModel], count: int, seed: int) -> l
 
 class Clouds:
     """A set of clouds with what the search needs of each: the squared distance from every
-    node of a NODES^3 grid over [-1, 1]^3 to the cloud (exact: KD-tree on the CPU, torch on
-    CUDA), and the cloud's points spread onto those nodes (trilinear weights, nearest-node
-    counts). Chamfer terms are means of squared distances, so both the estimate and the
-    bound of a pair are dot products of these per-cloud vectors."""
+    node of a NODES^3 grid over [-1, 1]^3 to the cloud (exact, by KD-tree), and the cloud's
+    points spread onto those nodes (trilinear weights, nearest-node counts). Chamfer terms are
+    means of squared distances, so both the estimate and the bound of a pair are dot products
+    of these per-cloud vectors. Everything is numpy; only the exact pairs on CUDA use torch."""
 
     def __init__(self, clouds: np.ndarray, device: str = "cpu", nodes: int = NODES, workers: int = WORKERS):
         self.points = np.ascontiguousarray(clouds, np.float32)
         self.device, self.nodes = device, nodes
         self.spacing = 2.0 / (nodes - 1)
-        axis = torch.linspace(-1.0, 1.0, nodes)
-        grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
-        self._trees: list | None = None
-        if device == "cpu":
-            node_points = grid.numpy()
-            with ThreadPoolExecutor(workers) as pool:  # OpenCV releases the GIL
-                self._trees = list(pool.map(_kd_tree, self.points))
-                self.fields = torch.from_numpy(np.stack(list(pool.map(
-                    lambda t: t.knnSearch(node_points, 1, params=_EXACT)[1][:, 0], self._trees))))
-        else:
-            self._tensor = torch.as_tensor(self.points, device=device)
-            grid = grid.to(device)
-            self.fields = torch.cat([torch.cdist(grid[None], c[None])[0].min(1).values[None] ** 2
-                                     for c in self._tensor])
-        self.trilinear, self.nearest = self._spread(torch.as_tensor(self.points, device=self.fields.device))
+        axis = np.linspace(-1.0, 1.0, nodes, dtype=np.float32)
+        grid = np.ascontiguousarray(np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3))
+        with ThreadPoolExecutor(workers) as pool:  # OpenCV releases the GIL
+            self._trees = list(pool.map(_kd_tree, self.points))
+            self.fields = np.stack(list(pool.map(lambda t: t.knnSearch(grid, 1, params=_EXACT)[1][:, 0],
+                                                 self._trees)))
+        self.trilinear, self.nearest = self._spread()
 
-    def _spread(self, clouds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        s, n = self.nodes, clouds.shape[1]
-        u = (clouds + 1.0) / self.spacing
-        low = torch.clamp(u.floor().long(), 0, s - 2)
+    def _spread(self) -> tuple[np.ndarray, np.ndarray]:
+        (count, n, _), s = self.points.shape, self.nodes
+        u = (self.points.astype(np.float64) + 1.0) / self.spacing
+        low = np.clip(np.floor(u).astype(np.int64), 0, s - 2)
         frac = u - low
-        trilinear = torch.zeros((len(clouds), s ** 3), device=clouds.device)
-        for corner in range(8):
-            bits = torch.tensor([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1], device=clouds.device)
-            w = torch.where(bits.bool(), frac, 1.0 - frac).prod(-1)
-            idx = low + bits
-            trilinear.scatter_add_(1, (idx[..., 0] * s + idx[..., 1]) * s + idx[..., 2], w / n)
-        near = torch.clamp(torch.round(u).long(), 0, s - 1)
-        nearest = torch.zeros_like(trilinear).scatter_add_(
-            1, (near[..., 0] * s + near[..., 1]) * s + near[..., 2], torch.full(near.shape[:2], 1.0 / n,
-                                                                                  device=clouds.device))
-        return trilinear, nearest
+        rows = np.arange(count)[:, None] * s ** 3
 
-    def bound_fields(self) -> torch.Tensor:
+        def accumulate(idx: np.ndarray, weights: np.ndarray | float, out: np.ndarray) -> None:
+            flat = rows + (idx[..., 0] * s + idx[..., 1]) * s + idx[..., 2]
+            out += np.bincount(flat.ravel(), np.broadcast_to(weights, flat.shape).ravel(),
+                               minlength=count * s ** 3).reshape(count, s ** 3)
+
+        trilinear, nearest = np.zeros((count, s ** 3)), np.zeros((count, s ** 3))
+        for corner in range(8):
+            bits = np.array([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1])
+            accumulate(low + bits, np.where(bits.astype(bool), frac, 1.0 - frac).prod(-1) / n, trilinear)
+        accumulate(np.clip(np.round(u).astype(np.int64), 0, s - 1), 1.0 / n, nearest)
+        return trilinear.astype(np.float32), nearest.astype(np.float32)
+
+    def bound_fields(self) -> np.ndarray:
         """Per node, a lower bound on a point's squared distance to the cloud for every point
         whose nearest node it is: d(p) >= d(node) - |p - node| (distance is 1-Lipschitz) and
         |p - node| <= half the diagonal of a node cell."""
-        half_diagonal = 0.5 * np.sqrt(3.0) * self.spacing
-        return torch.clamp(self.fields.sqrt() - half_diagonal, min=0.0) ** 2
+        half_diagonal = np.float32(0.5 * np.sqrt(3.0) * self.spacing)
+        return np.maximum(np.sqrt(self.fields) - half_diagonal, 0.0) ** 2
 
     def chamfer(self, other: "Clouds", i: int, js: np.ndarray) -> np.ndarray:
         """Exact Chamfer distances from cloud i of self to clouds js of other."""
-        if self._trees is not None:
-            a = self.points[i]
-            return np.array([float(other._trees[j].knnSearch(a, 1, params=_EXACT)[1].mean(dtype=np.float64))
-                             + float(self._trees[i].knnSearch(other.points[j], 1, params=_EXACT)[1].mean(
-                                 dtype=np.float64)) for j in js])
-        b = other._tensor[torch.as_tensor(js, device=self.device)]
-        return _chamfer_torch(self._tensor[i], b).cpu().numpy().astype(np.float64)
+        if self.device != "cpu":
+            return _chamfer_torch(self.points[i], other.points[js], self.device)
+        a = self.points[i]
+        return np.array([float(other._trees[j].knnSearch(a, 1, params=_EXACT)[1].mean(dtype=np.float64))
+                         + float(self._trees[i].knnSearch(other.points[j], 1, params=_EXACT)[1].mean(
+                             dtype=np.float64)) for j in js])
 
 
 #: FLANN's exact search (eps 0) in its single KD-tree; its L2 distances come back squared.
@@ -299,24 +292,27 @@ def _kd_tree(cloud: np.ndarray):
     return cv2.flann_Index(cloud, {"algorithm": 4, "leaf_max_size": 8})  # 4: KDTREE_SINGLE, exact
 
 
-def _chamfer_torch(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Chamfer distances of one cloud a (n, 3) to clouds b (k, m, 3)."""
-    d = torch.cdist(a.expand(len(b), -1, -1), b) ** 2
-    return d.min(2).values.mean(1) + d.min(1).values.mean(1)
+def _chamfer_torch(a: np.ndarray, b: np.ndarray, device: str) -> np.ndarray:
+    """Chamfer distances of one cloud a (n, 3) to clouds b (k, m, 3), all pairs on the GPU."""
+    import torch
+
+    ta, tb = torch.as_tensor(a, device=device), torch.as_tensor(b, device=device)
+    d = torch.cdist(ta.expand(len(tb), -1, -1), tb) ** 2
+    return (d.min(2).values.mean(1) + d.min(1).values.mean(1)).cpu().numpy().astype(np.float64)
 
 
-def pair_estimates(a: Clouds, b: Clouds, chunk: int = 2048) -> torch.Tensor:
+def pair_estimates(a: Clouds, b: Clouds, chunk: int = 2048) -> np.ndarray:
     """(M, K) Chamfer estimates: each point's squared distance to the other cloud is read from
     the other's node field by trilinear interpolation."""
-    return torch.cat([ta @ b.fields.T + fa @ b.trilinear.T
-                      for ta, fa in zip(a.trilinear.split(chunk), a.fields.split(chunk))]).cpu()
+    return np.concatenate([a.trilinear[k:k + chunk] @ b.fields.T + a.fields[k:k + chunk] @ b.trilinear.T
+                           for k in range(0, len(a.points), chunk)])
 
 
-def pair_bounds(a: Clouds, b: Clouds, chunk: int = 2048) -> torch.Tensor:
+def pair_bounds(a: Clouds, b: Clouds, chunk: int = 2048) -> np.ndarray:
     """(M, K) lower bounds on the Chamfer distance (nearest-node counts times bound fields)."""
-    fb, fa_all = b.bound_fields(), a.bound_fields()
-    return torch.cat([na @ fb.T + fa @ b.nearest.T
-                      for na, fa in zip(a.nearest.split(chunk), fa_all.split(chunk))]).cpu()
+    fb, fa = b.bound_fields(), a.bound_fields()
+    return np.concatenate([a.nearest[k:k + chunk] @ fb.T + fa[k:k + chunk] @ b.nearest.T
+                           for k in range(0, len(a.points), chunk)])
 
 
 @dataclass
@@ -356,7 +352,7 @@ def nearest_matches(a: np.ndarray | Clouds, b: np.ndarray | Clouds, *, device: s
     ca = a if isinstance(a, Clouds) else Clouds(a, device, nodes, workers)
     cb = b if isinstance(b, Clouds) else Clouds(b, device, nodes, workers)
     clock = time.perf_counter()
-    order_by = (pair_estimates(ca, cb) if candidates else pair_bounds(ca, cb)).numpy()
+    order_by = pair_estimates(ca, cb) if candidates else pair_bounds(ca, cb)
     seconds = {"estimates": time.perf_counter() - clock}
     clock = time.perf_counter()
     known: dict[tuple[int, int], float] = {}

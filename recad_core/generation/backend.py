@@ -57,3 +57,7 @@ class Networks(Protocol):
 
     def encode(self, rasters: np.ndarray) -> np.ndarray:
         """Boolean rasters (K, 32, 32) -> the VAE posterior means (K, 3, 4, 4)."""
+
+    def runtime(self) -> dict:
+        """What runs the networks, for benchmark records: backend, its version, threads, device
+        (and the GPU's name on CUDA)."""

@@ -134,8 +134,9 @@ class OnnxNetworks:
     device = "cpu"
 
     def __init__(self, sessions: dict[str, ort.InferenceSession], *, n_max: int, latent_scale: float,
-                 guidance_histogram: list):
+                 guidance_histogram: list, threads: int = 0):
         self.sessions = sessions
+        self.threads = threads
         self.n_max = n_max
         self.latent_scale = latent_scale
         self.guidance_histogram = guidance_histogram
@@ -154,7 +155,8 @@ class OnnxNetworks:
         options = session_options(threads)
         sessions = {name: _session(root / ONNX_DIR / f"{name}.onnx", checked_graph(root, name, entries.get(name)),
                                    options) for name in GRAPHS}
-        return cls(sessions, n_max=n_max, latent_scale=float(scale), guidance_histogram=histogram or [])
+        return cls(sessions, n_max=n_max, latent_scale=float(scale), guidance_histogram=histogram or [],
+                   threads=threads)
 
     def _run(self, name: str, *arrays: np.ndarray) -> np.ndarray:
         graph = GRAPHS[name]
@@ -171,6 +173,10 @@ class OnnxNetworks:
 
     def encode(self, rasters: np.ndarray) -> np.ndarray:
         return self._run("vae_encoder", _f32(np.asarray(rasters)[:, None]))
+
+    def runtime(self) -> dict:
+        return {"backend": "onnx", "version": ort.__version__, "device": self.device,
+                "threads": self.threads or "default (one per physical core)"}
 
 
 def _f32(a: np.ndarray) -> np.ndarray:

@@ -34,6 +34,7 @@ import numpy as np
 
 from .. import defaults
 from ..errors import RecadFileError, ValidationError
+from ..extras import require
 from ..fileio import write_atomic
 from ..options import Conditioning, Mode, Sampling
 from ..part.boxes import Direction, ExtrusionBox, Op
@@ -182,6 +183,7 @@ class RecadPipeline:
 
             networks = OnnxNetworks.load(root, index.folders, index.onnx, threads=threads)
         else:
+            require("torch", "the torch backend")
             from .networks.torch_networks import TorchNetworks
 
             networks = TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}, device=device)
@@ -194,6 +196,7 @@ class RecadPipeline:
     def save_pretrained(self, path: str | Path) -> None:
         """Every component, then the index (so a half-written folder does not load), then the
         networks' ONNX graphs and their entries in the index. Needs the torch networks."""
+        require("torch", "saving a pipeline")
         from .networks.onnx_export import export_onnx
 
         root = Path(path)

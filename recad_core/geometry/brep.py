@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RecadError
+from ..extras import install_hint
 from ..part.boxes import ExtrusionBox, Op, frame_matrix
 from ..part.curves import Arc, Circle, Line, Loop, Profile
 from ..part.model import CADModel, Extrusion
@@ -34,7 +35,7 @@ from .contours import extract_cross_section, polygon_profiles
 from .solid import MIN_VOLUME, LoopSource, _from_profiles, face_section
 
 #: How to get OCP, as every message about it says.
-INSTALL_HINT = "pip install 'recad[step]'"
+INSTALL_HINT = install_hint("step")
 #: A frame is stretched onto its face when its two scales differ by more than this (relative):
 #: its circles become ellipses.
 STRETCH_TOLERANCE = 1e-9

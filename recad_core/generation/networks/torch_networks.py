@@ -70,3 +70,10 @@ class TorchNetworks:
 
     def encode(self, rasters: np.ndarray) -> np.ndarray:
         return self._run(lambda x: encode_mean(self.vae, x), np.asarray(rasters, np.float32)[:, None])
+
+    def runtime(self) -> dict:
+        facts = {"backend": "torch", "version": torch.__version__, "device": self.device,
+                 "threads": torch.get_num_threads()}
+        if self.device.startswith("cuda"):
+            facts["gpu"] = torch.cuda.get_device_name(torch.device(self.device))
+        return facts

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job, on the bundled model: builds the Blender extension zip, then
+# The main job, on the bundled model: builds the Blender extension zips (one per platform), then
 # - in Blender (the bpy module, through the extension's batch command): 20 parts from noise
 #   and 4 tables filling the box layout examples/table_boxes.json (centimetres), each with
 #   meshes, a .blend of the results, summary.json and a Workbench preview picture;

@@ -3,7 +3,7 @@ extension stays light and still works (with a clear message) when one is missing
 
 from __future__ import annotations
 
-import importlib.util
+from ..recad_core.extras import unfound
 
 #: import name -> the package a user installs.
 REQUIRED = {
@@ -17,15 +17,7 @@ REQUIRED = {
 
 def missing() -> list[str]:
     """The packages to install before RECAD can generate (empty when all are there)."""
-    out = []
-    for module, package in REQUIRED.items():
-        try:
-            found = importlib.util.find_spec(module) is not None
-        except (ImportError, ValueError):  # a broken install counts as missing
-            found = False
-        if not found:
-            out.append(package)
-    return out
+    return [REQUIRED[module] for module in unfound(REQUIRED)]
 
 
 def message(packages: list[str]) -> str:

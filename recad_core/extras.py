@@ -5,6 +5,7 @@ install generates, completes, meshes and evaluates on ONNX Runtime without any o
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Iterable
 
 from .errors import RecadError
 
@@ -13,6 +14,7 @@ EXTRAS = {
     "torch": ("torch", "diffusers", "onnx"),  # training, ONNX export, the torch backend and CUDA
     "step": ("OCP",),  # STEP export with true arcs
     "fusion360": ("scipy",),  # the Fusion 360 importer's exact B-splines
+    "ray": ("ray",),  # recad generate --ray
 }
 
 
@@ -24,10 +26,10 @@ def install_hint(extra: str) -> str:
     return f"pip install 'recad[{extra}]'"
 
 
-def missing(extra: str) -> list[str]:
-    """The modules of `extra` that cannot be found (empty when it is installed)."""
+def unfound(modules: Iterable[str]) -> list[str]:
+    """The top-level `modules` that cannot be found, looked up without importing them."""
     out = []
-    for module in EXTRAS[extra]:
+    for module in modules:
         try:
             found = importlib.util.find_spec(module) is not None
         except (ImportError, ValueError):  # a broken install counts as missing
@@ -35,6 +37,11 @@ def missing(extra: str) -> list[str]:
         if not found:
             out.append(module)
     return out
+
+
+def missing(extra: str) -> list[str]:
+    """The modules of `extra` that cannot be found (empty when it is installed)."""
+    return unfound(EXTRAS[extra])
 
 
 def require(extra: str, feature: str) -> None:

@@ -7,7 +7,9 @@ the way a user does it, and each test starts from an emptied scene."""
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -17,6 +19,7 @@ import pytest
 
 USER = tempfile.mkdtemp(prefix="recad-blender-user-")
 os.environ.setdefault("BLENDER_USER_RESOURCES", USER)
+atexit.register(shutil.rmtree, USER, ignore_errors=True)  # the installed extension, 53 MB a session
 
 bpy = pytest.importorskip("bpy", reason="the extension tests need the bpy module (pip install bpy==5.0.1)")
 import addon_utils  # noqa: E402  (Blender's, importable once bpy is)

@@ -16,7 +16,6 @@ from recad_core.generation.encoding import DIRECTIONS, box_coords, encode_model,
 from recad_core.part.model import CADModel, Extrusion
 from recad_core.part.recad_json import save
 from recad_core.part.sketch import Sketch
-from recad_core.training.data import box_sets, load_training_data
 from recad_core.geometry.validity import check_part
 
 
@@ -83,15 +82,24 @@ def test_the_training_arrays_move_as_the_part_does(symmetry) -> None:
     assert all(np.array_equal(flip_raster(r, c), m) for r, c, m in zip(plain["raster"], codes, moved["raster"]))
 
 
-def test_augmented_epochs_show_each_part_under_some_symmetry(tmp_path: Path) -> None:
+@pytest.fixture
+def training():
+    """recad_core.training.data, which builds torch datasets."""
+    pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
+    from recad_core.training import data
+
+    return data
+
+
+def test_augmented_epochs_show_each_part_under_some_symmetry(training, tmp_path: Path) -> None:
     part = l_bracket()
     save(part, tmp_path / "bracket.recad.json")
-    data = load_training_data(tmp_path, n_max=3, augment=True)
+    data = training.load_training_data(tmp_path, n_max=3, augment=True)
     assert len(data.rasters) == 8  # two sketches, each in four mirror images, none alike
     images = [encode_model(transform_model(part, s), 3, np.random.default_rng(0)) for s in SYMMETRIES]
     seen = set()
     for epoch in range(40):
-        arrays = box_sets(data, np.random.default_rng([7, epoch]))
+        arrays = training.box_sets(data, np.random.default_rng([7, epoch]))
         for slot in range(3):
             coords, raster = arrays["coords"][0, slot], data.rasters[arrays["raster"][0, slot]]
             match = [k for k, im in enumerate(images) for c, r in zip(im["coords"], im["raster"])
@@ -105,11 +113,11 @@ def test_augmented_epochs_show_each_part_under_some_symmetry(tmp_path: Path) -> 
         assert np.array_equal(sketch.raster, data.rasters[v]) and sketch.profiles
 
 
-def test_one_piece_only_skips_parts_that_fall_apart(tmp_path: Path) -> None:
+def test_one_piece_only_skips_parts_that_fall_apart(training, tmp_path: Path) -> None:
     square = Sketch(np.ones((32, 32), bool))
     save(model_of((box((-1, -1, -1), (-0.5, -0.5, -0.5)), square), (box((0.5, 0.5, 0.5), (1, 1, 1)), square)),
          tmp_path / "apart.recad.json")
     save(model_of((box(), square)), tmp_path / "cube.recad.json")
-    data = load_training_data(tmp_path, n_max=3, one_piece_only=True)
+    data = training.load_training_data(tmp_path, n_max=3, one_piece_only=True)
     assert (len(data.models), data.in_pieces) == (1, 1)
-    assert load_training_data(tmp_path, n_max=3).in_pieces == 0
+    assert training.load_training_data(tmp_path, n_max=3).in_pieces == 0

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from recad_core.geometry.formats import MESH_FORMATS
+
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = [pytest.mark.network, pytest.mark.slow]
 
@@ -53,21 +55,21 @@ def test_the_base_install_generates_from_noise_and_from_boxes_in_both_modes(base
     assert summary(boxes)["valid"] == 4
 
 
-def test_the_base_install_completes_interpolates_meshes_and_evaluates(base, tmp_path):
+def test_the_base_install_completes_interpolates_meshes_in_every_format_and_evaluates(base, tmp_path):
     parts = tmp_path / "parts"
     assert recad(base, "generate", "--count", "6", "--format", "json", "--out", str(parts)).returncode == 0
     first, second = sorted(parts.glob("*.recad.json"))[:2]
     steps = [("generate", "--complete", str(first), "--count", "2", "--format", "json", "--out", str(tmp_path / "c")),
              ("interpolate", str(first), str(second), "--steps", "3", "--out", str(tmp_path / "i")),
-             ("mesh", str(parts), "--format", "stl", "--out", str(tmp_path / "m")),
-             ("evaluate", "--generated", str(parts), "--reference", str(tmp_path / "m"), "--runs", "1",
+             *(("mesh", str(parts), "--format", fmt, "--out", str(tmp_path / fmt)) for fmt in MESH_FORMATS),
+             ("evaluate", "--generated", str(parts), "--reference", str(tmp_path / "stl"), "--runs", "1",
               "--points", "200", "--json", str(tmp_path / "eval.json"))]
     for args in steps:
         done = recad(base, *args)
         assert done.returncode == 0, (args[0], done.stderr[-3000:])
     assert summary(tmp_path / "c")["valid"] == 2
     assert len(list((tmp_path / "i").glob("*.recad.json"))) == 3
-    assert len(list((tmp_path / "m").glob("*.stl"))) == 6
+    assert all(len(list((tmp_path / fmt).glob(f"*.{fmt}"))) == 6 for fmt in MESH_FORMATS)
     row = json.loads((tmp_path / "eval.json").read_text())["tables"][0]["rows"][0]
     assert row["COV"] > 0 and row["Valid"] == 100.0
 

@@ -1,7 +1,8 @@
 """Contact maps: each frame sees where the model's other boxes meet its sketch face."""
 
 import numpy as np
-import torch
+import pytest
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 from helpers import box
 
 from recad_core.generation import encoding as enc

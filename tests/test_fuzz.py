@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 from safetensors.torch import save as safetensors_bytes
 
 from recad_core.part import recad_json

@@ -24,7 +24,11 @@ sys.meta_path.insert(0, NoBlender())
 import recad_core
 names = [m.name for m in pkgutil.walk_packages(recad_core.__path__, "recad_core.")]
 for name in names:
-    importlib.import_module(name)
+    try:
+        importlib.import_module(name)
+    except ModuleNotFoundError as exc:  # training and the torch backend, without the torch extra
+        if exc.name.partition(".")[0] not in ("torch", "diffusers", "onnx"):
+            raise
 print(len(names))
 """
 

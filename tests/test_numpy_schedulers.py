@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
+pytest.importorskip("diffusers", reason="needs the torch extra (pip install 'recad[torch]')")
 from diffusers import DDIMScheduler, DDPMScheduler, DPMSolverMultistepScheduler, PNDMScheduler
 from diffusers.schedulers import scheduling_ddpm
 

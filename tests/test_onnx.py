@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 from safetensors.numpy import load_file, save_file
 
 from recad_core.cli import main

@@ -8,7 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 
 from recad_core.generation import bundled
 from recad_core.generation import encoding as enc

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 from safetensors.torch import load_file
 
 from helpers import box, full_sketch, model_of, rect_loop

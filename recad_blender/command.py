@@ -2,8 +2,10 @@
 
 Blender's `-c` dispatch is C code, so the same `main(argv)` is what `python -m recad_blender`
 and the tests call. It generates into the open scene (from noise, or into its box empties),
-then writes one file per model, a .blend with the results, `summary.json` and a preview
-picture. Its options are `recad generate`'s, with the same names and defaults
+then writes one file per model (`<n>.<format>`, n its index in the run), a .blend with the
+results, `summary.json` and a preview picture; with `--shard K/N`, only shard K's models
+(the batches `recad generate --shard` makes) and `results.K-of-N.blend`, `summary.K-of-N.json`
+and `preview.K-of-N.png`, so shards can share a folder. Its options are `recad generate`'s, with the same names and defaults
 (`commands.generate.add_generation_options`), except that the RECAD preferences supply
 those they hold; and its exit status is `recad`'s: 2 for a user error, 1 for a bug (or for
 missing packages, before any option is read)."""
@@ -42,7 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     gen = sub.add_parser("generate", help="generate models into the scene and write them out")
     given = add_generation_options(gen, front=Front.BLENDER_BATCH,
-                                   writes="<n>.<format>, results.blend, summary.json and preview.png",
+                                   writes="<n>.<format>, results.blend, summary.json and preview.png (with "
+                                          "--shard K/N: results.K-of-N.blend, ...)",
                                    elsewhere=DefaultsFrom(PREFERRED, "the RECAD preferences"))
     given.add_argument("--from-boxes", action="store_true",
                        help="fill the scene's RECAD box empties (--boxes adds them from a file first)")
@@ -101,29 +104,29 @@ def generate(args: argparse.Namespace) -> dict:
     clock = time.perf_counter()
     if from_boxes:
         outcome = generate_from_boxes(context, chosen, scene_boxes(context, selected_only=False), count=args.count,
-                                      seed=args.seed)
+                                      seed=args.seed, shard=args.shard)
     else:
         outcome = generate_random(context, chosen, count=args.count, seed=args.seed, guidance=args.guidance,
-                                  extrusions=args.extrusions)
+                                  extrusions=args.extrusions, shard=args.shard)
     seconds = time.perf_counter() - clock
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = []
     if args.format != BLEND:
-        files = [str(export_result(r, out / f"{i}.{args.format}")) for i, r in enumerate(outcome.results)]
-    blend = out / "results.blend"
+        files = [str(export_result(r, out / f"{i}.{args.format}")) for i, r in zip(outcome.indices, outcome.results)]
+    blend = out / args.shard.file("results.blend")
     bpy.ops.wm.save_as_mainfile(filepath=str(blend.resolve()), copy=True)
     preview = None
     if not args.no_preview:
-        preview = str(render_preview.render(outcome.results, out / "preview.png"))
-    summary = {"command": "generate", "count": args.count, "made": len(outcome.results),
+        preview = str(render_preview.render(outcome.results, out / args.shard.file("preview.png")))
+    summary = {"command": "generate", "count": args.count, "shard": str(args.shard), "made": len(outcome.results),
                "dropped": dict(outcome.dropped), "from_boxes": from_boxes, "format": args.format,
                "seed": args.seed, "weights": chosen.weights or f"bundled:{chosen.model}",
                "steps": chosen.steps, "sampler": chosen.sampler, "mode": chosen.mode, "device": chosen.device,
                "allow_pieces": chosen.allow_pieces, "max_candidates": chosen.max_candidates,
                "connect": chosen.connect, "generate_seconds": round(seconds, 3), "files": files,
                "blend": str(blend), "preview": preview, "results": [r.name for r in outcome.results]}
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")  # last: marks a finished run
+    write_atomic(out / args.shard.file("summary.json"), json.dumps(summary, indent=2) + "\n")  # last: marks it finished
     print(outcome.describe(f"recad generate -> {out}"))
     return summary
 

@@ -19,6 +19,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ..recad_core import defaults
+from ..recad_core.batch.shards import Shard, batch_indices
 from ..recad_core.part.boxes import ExtrusionBox
 from ..recad_core.errors import ValidationError
 from ..recad_core.part.model import CADModel, Normalization
@@ -42,9 +43,11 @@ SPACING = 1.25
 
 @dataclass
 class Outcome:
-    """What an action made, and why the candidates it dropped were dropped."""
+    """What an action made (each result with its model's index in the run), and why the
+    candidates it dropped were dropped."""
 
     results: list = field(default_factory=list)
+    indices: list[int] = field(default_factory=list)
     dropped: Counter = field(default_factory=Counter)
     replaced: int = 0
 
@@ -58,23 +61,25 @@ class Outcome:
 
 
 def _candidates(settings: Settings, want: int, seed: int, progress: Progress | None, *,
-                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None):
-    """Up to `want` valid (model, manifold) pairs, model k the first accepted of its
-    candidates (seed, k, 0..max_candidates-1), judged as `recad generate` judges them."""
+                conditioning: Conditioning = Conditioning(), guidance: Guidance | None = None,
+                shard: Shard = Shard()):
+    """The valid (index, model, manifold) of models 0..want-1 (of `shard`'s batches only),
+    model k the first accepted of its candidates (seed, k, 0..max_candidates-1), judged as
+    `recad generate` judges them."""
     pipe = model_loader.pipeline(settings)
     sampling = sampling_of(settings, guidance=guidance)
     judge = Judge.of(sampling, conditioning)
     found, dropped, drawn = [], Counter(), 0
-    chunk = sampling.batch_size  # progress is reported between batches
-    for first in range(0, want, chunk):
-        for outcome in pipe.generate(count=min(chunk, want - first), start=first, seed=seed, sampling=sampling,
-                                     conditioning=conditioning, judge=judge):
+    starts = shard.starts(want, sampling.batch_size)  # progress is reported between batches
+    for done, first in enumerate(starts, 1):
+        for outcome in pipe.generate(count=len(batch_indices(first, want, sampling.batch_size)), start=first,
+                                     seed=seed, sampling=sampling, conditioning=conditioning, judge=judge):
             drawn += outcome.candidates
             dropped += outcome.dropped
             if outcome.verdict.accepted:
-                found.append((outcome.verdict.model, outcome.verdict.checked.solid.manifold))
+                found.append((outcome.index, outcome.verdict.model, outcome.verdict.checked.solid.manifold))
         if progress:
-            progress(min(1.0, (first + chunk) / want))
+            progress(done / len(starts))
     if not found:
         reasons = ", ".join(f"{n} {r}" for r, n in dropped.most_common()) or "none sampled"
         why = f"; {judge.rule.why}" if judge.rule.why else ""
@@ -103,43 +108,48 @@ def _placed(model: CADModel, scale: float, offset) -> CADModel:
 
 def generate_random(context, settings: Settings, *, count: int, seed: int = defaults.SEED,
                     guidance: Guidance | None = None, extrusions: int | None = None, size: float = 2.0,
-                    location=(0.0, 0.0, 0.0), replace: bool = True, progress: Progress | None = None) -> Outcome:
-    """`count` models from noise in a grid at `location`, each `size` across (one piece
-    each unless the settings allow pieces): of the kinds `guidance` gives, else of
-    `extrusions` extrusions, else as the training parts come."""
+                    location=(0.0, 0.0, 0.0), replace: bool = True, progress: Progress | None = None,
+                    shard: Shard = Shard()) -> Outcome:
+    """`count` models from noise (those of `shard`) in a grid at `location`, each `size` across
+    and in the place its index gives (one piece each unless the settings allow pieces): of the
+    kinds `guidance` gives, else of `extrusions` extrusions, else as the training parts come."""
     if count < 1 or size <= 0:
         raise ValidationError("count must be at least 1 and size positive")
     conditioning = Conditioning(extrusions=extrusions) if guidance is None else Conditioning()
-    found, dropped = _candidates(settings, count, seed, progress, conditioning=conditioning, guidance=guidance)
+    found, dropped = _candidates(settings, count, seed, progress, conditioning=conditioning, guidance=guidance,
+                                 shard=shard)
     replaced = remove_results(context.scene, "random") if replace else 0
-    columns = math.ceil(math.sqrt(len(found)))
+    columns = math.ceil(math.sqrt(count))
     step = size * SPACING
     origin = np.asarray(location, float)
     out = Outcome(dropped=dropped, replaced=replaced)
-    for k, (model, manifold) in enumerate(found):
+    for k, model, manifold in found:
         where = origin + [step * (k % columns), -step * (k // columns), 0.0]
         out.results.append(add_result(context.scene, _placed(model, size / 2.0, where), manifold, "random",
                                       f"RECAD Model {k}"))
+        out.indices.append(k)
     return out
 
 
 def generate_from_boxes(context, settings: Settings, box_objects: list, *, count: int = defaults.COUNT,
-                        seed: int = defaults.SEED, replace: bool = True, progress: Progress | None = None) -> Outcome:
-    """Sketches for the box empties, each reaching all four sides of its box (and one piece
-    when the union boxes hold together, unless the settings allow pieces); the first result fills the
-    boxes, further variants stand beside them along +x."""
+                        seed: int = defaults.SEED, replace: bool = True, progress: Progress | None = None,
+                        shard: Shard = Shard()) -> Outcome:
+    """Sketches for the box empties (`count` variants, those of `shard`), each reaching all four
+    sides of its box (and one piece when the union boxes hold together, unless the settings
+    allow pieces); variant 0 fills the boxes, variant k stands k places beside them along +x."""
     (context.view_layer or context.scene.view_layers[0]).update()  # world matrices of boxes moved by scripts
     boxes, norm = boxes_of(box_objects)
     if count < 1:
         raise ValidationError("count must be at least 1")
     found, dropped = _candidates(settings, count, seed, progress,
-                                  conditioning=Conditioning(boxes=tuple(boxes), normalization=norm))
+                                 conditioning=Conditioning(boxes=tuple(boxes), normalization=norm), shard=shard)
     replaced = remove_results(context.scene, "boxes") if replace else 0
     out = Outcome(dropped=dropped, replaced=replaced)
-    for k, (model, manifold) in enumerate(found):
+    for k, model, manifold in found:
         shift = np.array([2.0 * norm.scale * SPACING * k, 0.0, 0.0])
         out.results.append(add_result(context.scene, _placed(model, norm.scale, np.add(norm.offset, shift)),
                                       manifold, "boxes", "RECAD Boxes Result" if k == 0 else f"RECAD Variant {k}"))
+        out.indices.append(k)
     return out
 
 
@@ -149,7 +159,7 @@ def autocomplete(settings: Settings, result, *, seed: int = defaults.SEED,
     completed part is one piece unless the settings allow pieces."""
     model = result_model(result)
     found, _ = _candidates(settings, 1, seed, progress, conditioning=Conditioning(complete=model))
-    completed, manifold = found[0]
+    _, completed, manifold = found[0]
     update_result(result, completed, manifold)
     return Outcome(results=[result])
 

@@ -67,6 +67,22 @@ def test_a_json_box_layout_becomes_box_empties_and_fills_them(blender, tmp_path)
     assert package().cli_main(["generate", "--boxes", str(bad), "--out", str(out)]) == 2  # a user error, as in recad
 
 
+def test_shards_of_the_batch_command_share_a_folder_and_make_the_single_run_s_files(blender, tmp_path):
+    main, single, shards = package().cli_main, tmp_path / "single", tmp_path / "shards"
+    run = ["generate", "--count", "6", "--seed", "5", "--batch-size", "2", "--format", "obj", "--no-preview"]
+    assert main([*run, "--out", str(single)]) == 0
+    for k in (1, 2, 3):
+        clear_scene()
+        assert main([*run, "--shard", f"{k}/3", "--out", str(shards)]) == 0
+    summaries = [json.loads((shards / f"summary.{k}-of-3.json").read_text()) for k in (1, 2, 3)]
+    assert [s["made"] for s in summaries] == [2, 2, 2] and [s["shard"] for s in summaries] == ["1/3", "2/3", "3/3"]
+    assert sorted(p.name for p in shards.glob("*.obj")) == sorted(p.name for p in single.glob("*.obj"))
+    for mesh in single.glob("*.obj"):  # each part under its index in the run, as the single run wrote it
+        assert (shards / mesh.name).read_bytes() == mesh.read_bytes(), mesh.name
+    assert all((shards / f"results.{k}-of-3.blend").is_file() for k in (1, 2, 3))
+    assert main([*run, "--shard", "4/3", "--out", str(shards)]) == 2
+
+
 def test_user_errors_are_exit_status_2_and_a_message_as_in_recad(blender, tmp_path, capsys):
     main = package().cli_main
     assert main(["generate", "--count", "2"]) == 2  # no --out

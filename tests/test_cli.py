@@ -283,7 +283,7 @@ def test_every_command_is_a_module_with_add_parser_and_run() -> None:
     for module in modules:
         assert callable(module.add_parser) and callable(module.run), module.__name__
     leaves = {("data", "import-deepcad"), ("data", "import-fusion360"), ("data", "stats"), ("data", "compare"),
-              ("data", "synth"), ("mesh",), ("preview",), ("generate",), ("interpolate",), ("evaluate",), ("train",),
+              ("data", "synth"), ("mesh",), ("preview",), ("generate",), ("merge-shards",), ("interpolate",), ("evaluate",), ("train",),
               ("models",), ("export", "onnx"), ("bench", "geometry"), ("bench", "synth"), ("bench", "generate"), ("bench", "evaluate"),
               ("bench", "samplers"), ("bench", "all")}
     found = set()

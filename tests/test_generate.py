@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import torch
+torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 import trimesh
 
 from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization
@@ -81,6 +81,11 @@ def generate(capsys, weights: Path, out: Path, *extra: str | Path, count: int = 
     return json.loads((out / "summary.json").read_text())
 
 
+def run_facts(out: Path) -> dict:
+    """What differs between two runs of the same options (seconds, what was resumed): run.json."""
+    return json.loads((out / "run.json").read_text())
+
+
 def valid_indices(summary: dict) -> list[int]:
     failed = {f["index"] for f in summary["failures"]}
     return [i for i in range(summary["total"]) if i not in failed]
@@ -102,8 +107,9 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
     assert summary["total"] == 12
     assert summary["valid"] + sum(summary["invalid"].values()) == summary["total"]
     assert summary["draw_limit_reached"] == sum(summary["invalid"].values())
-    assert set(summary["seconds"]) == {"boxes", "sketches", "decode", "geometry"}
-    assert all(s >= 0 for s in summary["seconds"].values()) and summary["seconds"]["sketches"] > 0
+    seconds = run_facts(out)["seconds"]
+    assert set(seconds) == {"boxes", "sketches", "decode", "geometry"} and "seconds" not in summary
+    assert all(s >= 0 for s in seconds.values()) and seconds["sketches"] > 0
     assert summary["options"]["steps"] == 2 and summary["options"]["format"] == "stl"
     valid = valid_indices(summary)
     assert 0 < len(valid) < 12  # random weights: some of each, so both paths are exercised
@@ -173,12 +179,13 @@ def test_resume_regenerates_exactly_the_missing(capsys, weights: Path, tmp_path:
     for name, mtime in mtimes.items():
         if not name.startswith(f"{valid[-1]}."):  # that model was rewritten whole
             assert (out / name).stat().st_mtime_ns == mtime, name
-    assert again["batches_sampled"] == len(touched_batches)
-    assert again["skipped"] == 12 - 2
+    assert run_facts(out)["batches_sampled"] == len(touched_batches)
+    assert run_facts(out)["skipped"] == 12 - 2
     assert (again["total"], again["valid"], again["invalid"]) == (first["total"], first["valid"], first["invalid"])
     # everything done: nothing is sampled, the summary still covers all models
     done = generate(capsys, weights, out, "--resume")
-    assert done["batches_sampled"] == 0 and done["valid"] == first["valid"] and done["invalid"] == first["invalid"]
+    assert run_facts(out)["batches_sampled"] == 0 and done["valid"] == first["valid"]
+    assert done == first  # the summary holds what the run made, not how long it took
     # without the progress file, the files alone say what is done (invalid ones are redone)
     (out / ".progress.json").unlink()
     by_files = generate(capsys, weights, out, "--resume")

@@ -24,6 +24,7 @@ from . import (
     import_deepcad,
     import_fusion360,
     interpolate,
+    merge_shards,
     mesh,
     models,
     preview,
@@ -39,7 +40,7 @@ EXPORT = (export_onnx,)
 #: `recad bench ...`, in help order.
 BENCH = (bench_geometry, bench_synth, bench_generate, bench_samplers, bench_evaluate, bench_all)
 #: The other top-level commands, in help order (after data, before export and bench).
-TOP = (mesh, preview, generate, interpolate, evaluate, train, models)
+TOP = (mesh, preview, generate, merge_shards, interpolate, evaluate, train, models)
 
 
 def _group(commands: argparse._SubParsersAction, name: str, help: str, modules) -> None:

@@ -1,23 +1,28 @@
 """`recad generate`: sample models with the learned pipeline into a folder (see
-`batch.generate` for the files, resume and summary)."""
+`batch.generate` for the files, shards, resume and summary, `batch.ray_run` for --ray)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from .. import defaults
+from ..batch.shards import Shard
 from ..errors import RecadError, RecadFileError, ValidationError
+from ..extras import install_hint, require
 from ..geometry.formats import Front
 from ..options import Conditioning, Guidance, parse_guidance, sampling_of
 from .shared import (
     CORE_DEFAULTS,
     DefaultsFrom,
+    UsageError,
     add_format_option,
     add_model_options,
     add_sampling_options,
     load_pipeline,
+    model_name,
     output_dir,
     positive_int,
     weights_info,
@@ -31,10 +36,17 @@ def _guidance(text: str) -> Guidance:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _shard(text: str) -> Shard:
+    try:
+        return Shard.parse(text)
+    except ValidationError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_generation_options(p: argparse.ArgumentParser, *, front: Front, writes: str,
                            elsewhere: DefaultsFrom = CORE_DEFAULTS) -> argparse._MutuallyExclusiveGroup:
     """The options of `recad generate` that the Blender batch command shares, with the same
-    names and defaults: --count, --seed, --out (where `writes` go), --format (what `front`
+    names and defaults: --count, --seed, --out (where `writes` go), --shard, --format (what `front`
     offers), the sampling and model options (those in `elsewhere` default to the caller's
     own source), and one of --guidance, --boxes or --extrusions. Returns that group, for the
     caller's other ways of choosing the extrusions."""
@@ -43,6 +55,9 @@ def add_generation_options(p: argparse.ArgumentParser, *, front: Front, writes: 
     p.add_argument("--seed", type=int, default=defaults.SEED, metavar="S",
                    help=f"seed ({defaults.SEED}); same seed, same files")
     p.add_argument("--out", required=True, metavar="DIR", help=f"where {writes} go")
+    p.add_argument("--shard", type=_shard, default=Shard(), metavar="K/N",
+                   help="make only shard K of N of the run: its batches j with j %% N = K - 1, each part under "
+                        "its index in the whole run (use the same --batch-size in every shard)")
     add_format_option(p, front)
     add_sampling_options(p, elsewhere=elsewhere)
     given = p.add_mutually_exclusive_group()
@@ -58,9 +73,16 @@ def add_generation_options(p: argparse.ArgumentParser, *, front: Front, writes: 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("generate", help="sample new models with the learned pipeline")
-    given = add_generation_options(p, front=Front.GENERATE, writes="<n>.recad.json, <n>.<format> and summary.json")
+    given = add_generation_options(p, front=Front.GENERATE,
+                                   writes="<n>.recad.json, <n>.<format>, summary.json and run.json")
     given.add_argument("--complete", metavar="FILE", help="a partial *.recad.json to add extrusions to")
     p.add_argument("--resume", action="store_true", help="keep the models already in --out, make the rest")
+    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                   help="sample the batches on Ray actors, each loading the model once: on the cluster at ADDRESS "
+                        "(auto: the one `ray start` joined here), or without it on a local Ray (needs "
+                        f"{install_hint('ray')})")
+    p.add_argument("--workers", type=positive_int, metavar="W",
+                   help="--ray: sampling actors, one CPU each (default: one per CPU of the cluster)")
     p.set_defaults(run=run)
 
 
@@ -88,15 +110,30 @@ def conditioning_of(args: argparse.Namespace) -> Conditioning:
     return Conditioning(extrusions=args.extrusions)
 
 
+def ray_batches(args: argparse.Namespace) -> AbstractContextManager:
+    """--ray's sampling actors (`ray_run.RayBatches`, while the context lasts), loading the
+    model the options name."""
+    from ..batch.ray_run import Loader, RayBatches
+
+    weights = None if args.weights is None else str(Path(args.weights).resolve())
+    return RayBatches.start(Loader(model_name(args), weights, args.device, args.backend), address=args.ray or None,
+                            workers=args.workers)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..batch.generate import format_summary, run_generate
 
+    if args.workers is not None and args.ray is None:
+        raise UsageError("--workers needs --ray")
+    if args.ray is not None:
+        require("ray", "--ray")
     out = output_dir(args.out)
     conditioning = conditioning_of(args)
     sampling = sampling_of(args)
-    pipeline = load_pipeline(args)
-    summary = run_generate(pipeline, out, count=args.count, seed=args.seed, fmt=args.format, sampling=sampling,
-                           conditioning=conditioning, resume=args.resume, progress=True,
-                           info=weights_info(args))
+    pipeline = load_pipeline(args)  # here too with --ray: the model and the options are checked before Ray starts
+    with nullcontext() if args.ray is None else ray_batches(args) as batches:
+        summary = run_generate(pipeline, out, count=args.count, seed=args.seed, fmt=args.format, sampling=sampling,
+                               conditioning=conditioning, resume=args.resume, progress=True,
+                               info=weights_info(args), shard=args.shard, batches=batches)
     sys.stdout.write(format_summary(summary))
     return 0

@@ -73,6 +73,28 @@ def test_the_model_preference_offers_the_bundled_models_with_their_terms_and_a_c
         loader.forget()
 
 
+def test_the_backend_preference_offers_the_core_s_backends_and_the_torch_one_says_what_it_needs(blender):
+    backend = sys.modules[f"{PKG}.recad_core.generation.backend"]
+    preferences = sys.modules[f"{PKG}.recad_blender.preferences"]
+    loader = sys.modules[f"{PKG}.recad_blender.model_loader"]
+    extras = sys.modules[f"{PKG}.recad_core.extras"]
+    prefs = bpy.context.preferences.addons[PKG].preferences
+    prop = prefs.bl_rna.properties["backend"]
+    assert [item.identifier.lower() for item in prop.enum_items] == list(backend.BACKENDS)
+    assert prefs.backend == "AUTO" and preferences.settings(bpy.context).backend == "auto"
+    try:
+        prefs.backend = "TORCH"
+        assert preferences.settings(bpy.context).backend == "torch"
+        if extras.missing("torch"):
+            with pytest.raises(extras.MissingExtra, match=r"pip install 'recad\[torch\]'"):
+                loader.pipeline(preferences.settings(bpy.context))
+        else:
+            assert loader.pipeline(preferences.settings(bpy.context)).networks.runtime()["backend"] == "torch"
+    finally:
+        prefs.backend = "AUTO"
+        loader.forget()
+
+
 def test_without_a_generation_package_only_the_base_registers_and_says_what_is_missing(blender, monkeypatch, capsys):
     pkg = package()
     deps = sys.modules[f"{PKG}.recad_blender.deps"]

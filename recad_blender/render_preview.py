@@ -4,6 +4,11 @@ restored."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import re
+import sys
+import tempfile
 from pathlib import Path
 
 import bpy
@@ -12,6 +17,30 @@ from mathutils import Vector
 
 #: The camera looks from this direction (front-right, above), orthographically.
 VIEW = Vector((1.0, -1.4, 1.1)).normalized()
+#: What Blender's GPU context prints for every render on a machine without a display: the
+#: picture is drawn all the same, so a user should not read it as a failure.
+EGL_NOISE = re.compile(rb"^EGL Error \(0x3009\): EGL_BAD_MATCH[^\n]*\n?", re.MULTILINE)
+
+
+@contextlib.contextmanager
+def _without_egl_noise():
+    """Blender's C code writes to file descriptor 2, not to sys.stderr, so the filter sits on
+    the descriptor: what is written there meanwhile goes through a temporary file and back,
+    less the EGL lines."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            rest = EGL_NOISE.sub(b"", caught.read())
+            if rest:
+                os.write(2, rest)
 
 
 def _corners(objects) -> np.ndarray:
@@ -58,7 +87,8 @@ def render(objects, path: str | Path, resolution: int = 512, *, textured: bool =
         if textured:
             scene.display.shading.color_type = "TEXTURE"
         render_settings.filepath = str(Path(path).resolve())
-        bpy.ops.render.render(write_still=True)
+        with _without_egl_noise():
+            bpy.ops.render.render(write_still=True)
     finally:
         for o in hidden:
             o.hide_render = False

@@ -36,6 +36,14 @@ def test_twenty_models_with_meshes_a_blend_a_summary_and_a_preview(blender, tmp_
     assert len(results()) == 20
 
 
+def test_the_preview_render_prints_no_egl_errors_on_a_machine_without_a_display(blender, tmp_path, capfd):
+    out = tmp_path / "quiet"
+    capfd.readouterr()
+    assert package().cli_main(["generate", "--count", "1", "--out", str(out)]) == 0
+    err = capfd.readouterr().err
+    assert (out / "preview.png").stat().st_size > 0 and "EGL Error" not in err
+
+
 def test_from_boxes_in_a_saved_layout(blender, tmp_path):
     add_table()
     layout = tmp_path / "table.blend"

@@ -5,10 +5,10 @@ and the tests call. It generates into the open scene (from noise, or into its bo
 then writes one file per model (`<n>.<format>`, n its index in the run), a .blend with the
 results, `summary.json` and a preview picture; with `--shard K/N`, only shard K's models
 (the batches `recad generate --shard` makes) and `results.K-of-N.blend`, `summary.K-of-N.json`
-and `preview.K-of-N.png`, so shards can share a folder. Its options are `recad generate`'s, with the same names and defaults
-(`commands.generate.add_generation_options`), except that the RECAD preferences supply
-those they hold; and its exit status is `recad`'s: 2 for a user error, 1 for a bug (or for
-missing packages, before any option is read)."""
+and `preview.K-of-N.png`, so shards can share a folder. Its options are `recad generate`'s,
+with the same names and defaults (`commands.generate.add_generation_options`), except that
+the RECAD preferences supply those they hold; and its exit status is `recad`'s: 2 for a user
+error, 1 for a bug (or for missing packages, before any option is read)."""
 
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ from recad_core.part.curves import Arc, Circle, Line, Loop, Profile
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.part.model import Normalization
 from recad_core.data.normalize import normalized_boxes
-from recad_core.generation.retrieval import LATENTS_FILE, SKETCHES_FILE, SketchRetrieval
+from recad_core.generation.retrieval import LATENTS_FILE, LIST_FILE, SKETCHES_FILE, SketchRetrieval
 from recad_core.part.sketch import Sketch
 
 from helpers import box, full_sketch, model_of, rect_loop
@@ -258,7 +258,7 @@ def _database_mutants(good: Path, rng: np.random.Generator) -> list[tuple[str, b
     """(file name, bytes, whether the damage must be found) for damaged copies of one of the
     two database files; a few overwritten bytes may hit a field nobody reads."""
     latents, sketches = (good / LATENTS_FILE).read_bytes(), (good / SKETCHES_FILE).read_bytes()
-    entries = json.loads(gzip.decompress(sketches))
+    lines = gzip.decompress(sketches).splitlines()
     out = []
     for name, raw in ((LATENTS_FILE, latents), (SKETCHES_FILE, sketches)):
         out += [(name, raw[: int(rng.integers(len(raw)))], True) for _ in range(10)]
@@ -270,15 +270,31 @@ def _database_mutants(good: Path, rng: np.random.Generator) -> list[tuple[str, b
             out.append((name, bytes(damaged), False))
     for value in (-1, 2 ** 62):  # a header length that points outside the file
         out.append((LATENTS_FILE, int(value).to_bytes(8, "little", signed=True) + latents[8:], True))
-    n = len(entries)
+    n = len(lines)
     for tensors in ({"other": torch.zeros(n, 48)}, {"latents": torch.full((n, 48), float("nan"))},
                     {"latents": torch.zeros(n - 1, 48)}, {"latents": torch.zeros(48)}):
         out.append((LATENTS_FILE, safetensors_bytes(tensors), True))
-    texts = ["", "{", "[]", "{}", "[1, 2]", json.dumps(entries[:-1]), "[" * 100_000 + "]" * 100_000,
-             json.dumps([{"raster": 5}] + entries[1:]), json.dumps(entries)[:-3]]
-    out += [(SKETCHES_FILE, gzip.compress(t.encode()), True) for t in texts]
-    out.append((SKETCHES_FILE, gzip.compress(b"\xff\xfe\x00["), True))
+    texts = [b"", b"{", b"\n".join(lines[:-1]), b"\n".join(lines + [b"{}"]),  # a line too few or too many
+             b"\n".join([b"[" * 100_000 + b"]" * 100_000] + lines[1:]), b"\n".join([b'{"raster": 5}'] + lines[1:]),
+             b"\n".join([b"[1, 2]"] + lines[1:]), b"\n".join(lines)[:-3], b"\n".join([b"\xff\xfe\x00["] + lines[1:]),
+             b"\n".join(lines[:1] + [b""] + lines[2:])]  # an empty line
+    out += [(SKETCHES_FILE, gzip.compress(t), True) for t in texts]
     return out
+
+
+def test_a_database_in_the_earlier_format_of_one_json_list_loads_the_same(tmp_path):
+    good, listed = tmp_path / "good", tmp_path / "listed"
+    _database(good)
+    shutil.copytree(good, listed)
+    lines = gzip.decompress((good / SKETCHES_FILE).read_bytes()).splitlines()
+    (listed / SKETCHES_FILE).unlink()
+    (listed / LIST_FILE).write_bytes(gzip.compress(b"[" + b",".join(lines) + b"]"))
+    new, old = SketchRetrieval.load(good), SketchRetrieval.load(listed)
+    assert len(new) == len(old) == len(lines)
+    assert all(new.sketch(i).to_dict() == old.sketch(i).to_dict() for i in range(len(new)))
+    (listed / LIST_FILE).write_bytes(gzip.compress(b'{"not": "a list"}'))
+    with pytest.raises(RecadFileError, match="not a list of sketches"):
+        SketchRetrieval.load(listed)
 
 
 def test_damaged_retrieval_databases_are_file_errors_naming_the_database(tmp_path):

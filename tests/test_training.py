@@ -23,6 +23,7 @@ from recad_core.part.curves import Profile
 from recad_core.generation.encoding import GUIDES
 from recad_core.generation.networks.box_denoiser import BoxDenoiser
 from recad_core.generation.networks.sketch_vae import encode_mean
+from recad_core.generation.retrieval import SKETCHES_FILE
 from recad_core.part.recad_json import save
 from recad_core.part.sketch import Sketch
 from recad_core.data.synth.generate import synthesize
@@ -250,7 +251,8 @@ def test_retrieval_database_loads_without_pickle(data_dir: Path, vae_out: Path, 
     data = load_training_data(data_dir, 6)
     summary = train_retrieval(data_dir, out, max_entries=10, seed=4)
     latents = load_file(out / "retrieval" / "latents.safetensors")["latents"]
-    entries = json.loads(gzip.decompress((out / "retrieval" / "sketches.json.gz").read_bytes()))
+    lines = gzip.decompress((out / "retrieval" / SKETCHES_FILE).read_bytes()).splitlines()
+    entries = [json.loads(line) for line in lines]
     assert latents.dtype == torch.float32 and latents.shape == (10, 48) and len(entries) == 10
     assert summary["entries"] == summary["with_profiles"] == 10
     sketches = [Sketch.from_dict(e) for e in entries]

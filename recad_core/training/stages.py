@@ -164,7 +164,7 @@ def train_retrieval(data_dir: str | Path, out_dir: str | Path, *, seed: int = de
                     augment: bool = False, one_piece_only: bool = False) -> dict:
     """The retrieval database: VAE posterior means of the training sketches, flattened to 48
     floats, in OUT/retrieval/latents.safetensors ("latents", float32 (M, 48)), and the same
-    sketches' Sketch.to_dict() (vector profiles and frame) in OUT/retrieval/sketches.json.gz,
+    sketches' Sketch.to_dict() (vector profiles and frame) in OUT/retrieval/sketches.jsonl.gz (one a line),
     in the same order. No training steps, and nothing pickled."""
     if max_entries < 1:
         raise TrainingError("--max-entries must be at least 1")

@@ -71,6 +71,9 @@ def _candidates(settings: Settings, want: int, seed: int, progress: Progress | N
     judge = Judge.of(sampling, conditioning)
     found, dropped, drawn = [], Counter(), 0
     starts = shard.starts(want, sampling.batch_size)  # progress is reported between batches
+    if not starts:
+        raise ValidationError(f"shard {shard} has no models: {want} models in batches of {sampling.batch_size} "
+                              f"make {-(-want // sampling.batch_size)} batches, fewer than the {shard.of} shards")
     for done, first in enumerate(starts, 1):
         for outcome in pipe.generate(count=len(batch_indices(first, want, sampling.batch_size)), start=first,
                                      seed=seed, sampling=sampling, conditioning=conditioning, judge=judge):

@@ -89,6 +89,7 @@ def test_shards_of_the_batch_command_share_a_folder_and_make_the_single_run_s_fi
         assert (shards / mesh.name).read_bytes() == mesh.read_bytes(), mesh.name
     assert all((shards / f"results.{k}-of-3.blend").is_file() for k in (1, 2, 3))
     assert main([*run, "--shard", "4/3", "--out", str(shards)]) == 2
+    assert main([*run, "--shard", "4/4", "--out", str(shards)]) == 2  # 6 models in 3 batches: no 4th
 
 
 def test_user_errors_are_exit_status_2_and_a_message_as_in_recad(blender, tmp_path, capsys):

@@ -9,7 +9,7 @@
 # recad's base dependencies and its test, step and fusion360 extras, as pyproject.toml pins
 # them. The recipe is shared/notes/python313-and-a-real-blender.md.
 #
-# The root is made at ${RECAD_DEBIAN13:-/var/tmp/recad-debian13} (about 4 GB, outside the
+# The root is made at ${RECAD_DEBIAN13:-/var/tmp/recad-debian13} (about 5 GB, outside the
 # repository) on first use and reused: a phase already done is skipped, and the venv is made
 # anew only when its requirements change. COMMAND runs in /recad with a clean
 # environment (the host's PIP_* variables would pass through chroot) and writes only outside

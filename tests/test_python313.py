@@ -2,7 +2,7 @@
 a Debian 13 root (scripts/debian13.sh) the extension's headless tests and the core's tests pass
 on bpy 5.3.1 and numpy 2, and a real `blender` executable (Debian's 4.3.2, on Python 3.13)
 installs the Linux zip, with its cp313 wheels, and runs the batch command. The root is made on
-first use (about four minutes, 4 GB outside the repository) and reused; where the machine
+first use (about four minutes, about 5 GB outside the repository) and reused; where the machine
 cannot make it (not root, no apt, no network) these tests skip."""
 
 from __future__ import annotations

@@ -4,6 +4,7 @@ models and meshes, the baselines and `recad evaluate`."""
 from __future__ import annotations
 
 import json
+import zlib
 
 import numpy as np
 import pytest
@@ -13,9 +14,9 @@ from recad_core import defaults
 from recad_core.geometry.brep import ocp_problem
 from recad_core.cli import main
 from recad_core.part.dedup import model_key
-from recad_core.evaluation.evaluate import (Clouds, Protocol, _chamfer_torch, evaluate, load_set, models_set, nearest_matches,
-                                 pair_bounds, pair_estimates, random_boxes_baseline, resample_baseline,
-                                 sample_clouds)
+from recad_core.evaluation.evaluate import (Clouds, Protocol, _chamfer_torch, design_folds, design_of, evaluate, fold_of,
+                                 load_set, models_set, nearest_matches, pair_bounds, pair_estimates,
+                                 random_boxes_baseline, resample_baseline, sample_clouds)
 from recad_core.part.recad_json import save
 from recad_core.data.synth.generate import synth_model
 
@@ -274,3 +275,123 @@ def test_recad_bench_evaluate_times_the_protocol_on_procedural_parts(tmp_path, c
     for run in result["runs"]:
         assert run["exact_pairs"] <= run["all_pairs"] == 10 * 6
         assert {"sampling", "fields", "estimates", "exact", "total"} <= run.keys()
+
+
+# --- design folds ------------------------------------------------------------------------
+
+#: Fusion 360 Gallery designs and their folds of 2 (CRC-32 mod 2): 0, 1, 1, 0.
+FUSION_DESIGNS = {"101202_01069b8f": 3, "100221_4d7b66c4": 4, "107055_0500fdd1": 2, "118000_0a1b2c3d": 1}
+
+
+def fusion_names() -> list[str]:
+    """Part file names of FUSION_DESIGNS, as the Fusion 360 import writes them (design_NNNN)."""
+    return [f"{design}_{part:04d}.recad.json" for design, parts in FUSION_DESIGNS.items() for part in range(parts)]
+
+
+def save_set(folder, models, names=None) -> None:
+    folder.mkdir()
+    for i, m in enumerate(models):
+        save(m, folder / (names[i] if names else f"{i}.recad.json"))
+
+
+def without_times(value):
+    """A result with its timings and hardware left out (they differ between two runs of the same protocol)."""
+    if isinstance(value, dict):
+        return {k: without_times(v) for k, v in value.items() if k not in ("seconds", "seconds_clouds", "hardware")}
+    return [without_times(v) for v in value] if isinstance(value, list) else value
+
+
+def test_the_design_of_a_file_is_its_name_less_the_suffix_and_the_last_part_number():
+    assert design_of("100221_4d7b66c4_0003.recad.json") == "100221_4d7b66c4"
+    assert design_of("data/fusion360/test/100221_4d7b66c4_0017.recad.json") == "100221_4d7b66c4"
+    assert design_of("100221_4d7b66c4_0003") == "100221_4d7b66c4"  # a model's id (no file)
+    assert design_of("100221_4d7b66c4_0003.stl") == design_of("100221_4d7b66c4_0004.OBJ") == "100221_4d7b66c4"
+    assert design_of("00000007.recad.json") == "00000007"  # DeepCAD's names: no part number, each its own design
+    assert design_of("bracket.ply") == "bracket"
+    assert design_of("bracket_v2.3mf") == "bracket_v2"  # a last component that is not a number stays
+    assert design_of("_0003.stl") == "_0003"  # a part number with no design before it is a design
+    assert design_of("100221_4d7b66c4_0003.txt") == "100221_4d7b66c4_0003.txt"  # not a model or mesh suffix
+
+
+def test_a_designs_fold_is_its_crc32_modulo_k_whatever_the_set_and_its_order():
+    designs = [f"{100000 + 37 * i}_{i:08x}" for i in range(40)]
+    assert [fold_of(d, 5) for d in designs] == [zlib.crc32(d.encode()) % 5 for d in designs]
+    names = [f"{d}_{part:04d}.recad.json" for d in designs for part in range(3)]
+    shuffled = [str(n) for n in np.random.default_rng(0).permutation(names)]
+
+    def fold_by_name(some: list[str]) -> dict[str, int]:
+        return {some[i]: k for k, members in enumerate(design_folds(some, 5)) for i in members}
+
+    assert fold_by_name(names) == fold_by_name(shuffled)
+    assert fold_by_name(names[::7]).items() <= fold_by_name(names).items()  # a part keeps its fold in a smaller set
+    assert set(fold_by_name(names).values()) == set(range(5))
+
+
+def test_every_part_is_in_exactly_one_fold_and_a_designs_parts_in_the_same_one():
+    names = [f"{100000 + i}_{i:08x}_{part:04d}.{ext}" for i in range(25) for part in range(1 + i % 4)
+             for ext in ("recad.json", "stl")]
+    for k in (2, 3, 4, 7):
+        folds = design_folds(names, k)
+        assert sorted(np.concatenate(folds).tolist()) == list(range(len(names)))
+        folds_of_design: dict[str, set[int]] = {}
+        for fold, members in enumerate(folds):
+            for i in members:
+                folds_of_design.setdefault(design_of(names[i]), set()).add(fold)
+        assert len(folds_of_design) == 25 and all(len(f) == 1 for f in folds_of_design.values())
+
+
+def test_one_fold_is_the_protocol_without_folds(tmp_path, parts):
+    gen, ref = tmp_path / "gen", tmp_path / "ref"
+    save_set(gen, parts[:6])
+    save_set(ref, parts[6:16], fusion_names())
+    results = []
+    for extra in ([], ["--folds", "1"]):
+        out = tmp_path / f"eval{len(extra)}.json"
+        assert main(["evaluate", "--generated", str(gen), "--reference", str(ref), "--points", "100", "--runs", "2",
+                     "--n-ref", "5", "--json", str(out), *extra]) == 0
+        results.append(json.loads(out.read_text()))
+    assert without_times(results[0]) == without_times(results[1])
+    row = results[1]["tables"][0]["rows"][0]
+    assert "folds" not in results[1]["protocol"] and "folds" not in row
+    assert [r["reference"] for r in row["runs"]] == [5, 5] and "fold" not in row["runs"][0]
+
+
+def test_with_two_folds_every_run_is_measured_against_each_designs_fold(tmp_path, parts, capsys):
+    gen, ref, out = tmp_path / "gen", tmp_path / "ref", tmp_path / "eval.json"
+    save_set(gen, parts[:6])
+    save_set(ref, parts[6:16], fusion_names())
+    sizes = [sum(n for d, n in FUSION_DESIGNS.items() if fold_of(d, 2) == k) for k in (0, 1)]
+    assert sizes == [4, 6]  # fold 1 is over --n-ref, fold 0 not
+    assert main(["evaluate", "--generated", f"mine={gen}", "--reference", str(ref), "--folds", "2", "--points", "100",
+                 "--runs", "2", "--n-ref", "5", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    table = result["tables"][0]
+    row = table["rows"][0]
+    assert result["protocol"]["folds"] == 2
+    assert [f["fold"] for f in row["folds"]] == [0, 1]
+    assert [f["references"] for f in row["folds"]] == sizes and sum(sizes) == table["reference"]["valid"] == 10
+    assert [(r["run"], r["fold"], r["reference"]) for r in row["runs"]] == [(0, 0, 4), (0, 1, 5), (1, 0, 4), (1, 1, 5)]
+    assert all(r["generated"] == 6 for r in row["runs"])  # every generated part against each fold
+    for metric in ("COV", "MMD", "JSD"):
+        values = [v for fold in row["folds"] for v in fold[metric]]
+        assert len(values) == 4
+        assert row[metric] == pytest.approx(np.mean(values)) and row[metric + "_sd"] == pytest.approx(np.std(values))
+    assert row["folds"][0]["COV"] == [r["COV"] for r in row["runs"] if r["fold"] == 0]
+    expected = models_set("mine", parts[:6])  # the reference-free figures are the set's, folds or not
+    assert row["Valid"] == pytest.approx(100 * expected.valid_share)
+    assert row["OnePiece"] == pytest.approx(expected.one_piece()) and row["Unique"] == 100.0
+    text = capsys.readouterr().out
+    assert "2 run(s) x 2 design folds" in text and "vs ref fold 1:" in text
+    assert (f"| mine | {row['COV']:.2f} ± {row['COV_sd']:.2f} | {row['MMD']:.3f} ± {row['MMD_sd']:.3f} | "
+            f"{row['JSD']:.3f} ± {row['JSD_sd']:.3f} |") in text
+
+
+def test_a_design_fold_without_a_valid_reference_is_an_error_that_names_it(tmp_path, parts, capsys):
+    gen, ref = tmp_path / "gen", tmp_path / "ref"
+    save_set(gen, parts[:3])
+    save_set(ref, parts[3:7], [f"100221_4d7b66c4_{i:04d}.recad.json" for i in range(4)])  # one design
+    empty = 1 - fold_of("100221_4d7b66c4", 2)
+    assert main(["evaluate", "--generated", str(gen), "--reference", f"one={ref}", "--folds", "2",
+                 "--points", "100", "--runs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"recad: error: reference one: design fold {empty} of folds 0-1 has no valid reference" in err

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from .. import defaults
@@ -74,6 +75,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--brep-limit", type=positive_int, metavar="K",
                    help="Valid (B-rep): check the STEP B-rep of only the first K models of each evaluated set "
                         "(about 0.1 s a part; default all)")
+    p.add_argument("--folds", type=positive_int, default=1, metavar="K",
+                   help="split each reference set into K folds by design (a file's name less its last _NNNN; "
+                        "fold: CRC-32 of the design mod K) and measure every run against each fold, mean ± sd over "
+                        "the runs x K (1: no folds); --n-ref caps each fold, so with folds the 3x-references rule "
+                        "means --n-gen about 3x one fold's size")
     add_protocol_options(p)
     add_sampling_options(p, prefix="--generate: ")
     add_model_options(p)
@@ -89,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from ..hardware import device_hardware
 
     clock = time.perf_counter()
-    protocol = protocol_of(args)
+    protocol = replace(protocol_of(args), folds=args.folds)  # --folds is evaluate's own, not the benches'
     if not args.generated and not args.generate:
         raise UsageError("give --generated DIR (repeatable) or --generate N")
     if args.baselines and not args.train:

@@ -10,7 +10,11 @@ counts on a 28^3 grid (`metrics.occupancy`); MMD and JSD are reported x100. Each
 draws a fresh subset of at most `n_ref` references (and `n_gen` generated models), from
 (seed, run, the set's name) alone so that adding a row changes no other, and fresh
 surface samples (model i of every set draws from (run, i), so a set against itself gives
-COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation. OnePiece is the
+COV 100, MMD 0, JSD 0); results are the runs' mean and standard deviation. With `folds` K > 1,
+each reference set is split into K folds by design (`design_of`, `fold_of`) and every run is
+measured against each fold's references apart (at most `n_ref` of them), so the mean and
+standard deviation are over runs x K measurements and a gain can be seen to hold across
+designs; a run's references are sampled once and shared out among the folds. OnePiece is the
 share of a set's valid parts that are one connected solid (`pieces.piece_count` of the built
 solid, of the read-back mesh for mesh files), over all of them and over the parts of more
 than one extrusion; it is a property of the set, not of a run. Valid (B-rep) is the peers'
@@ -45,6 +49,7 @@ evaluation needs torch only for --device cuda.
 from __future__ import annotations
 
 import os
+import re
 import time
 import zlib
 from collections import Counter
@@ -58,7 +63,7 @@ import trimesh
 
 from .. import defaults
 from ..data.dataset import iter_model_paths, load_models
-from ..errors import RecadFileError
+from ..errors import RecadFileError, ValidationError
 from ..geometry.brep import ocp_problem
 from ..geometry.formats import MESH_FORMATS
 from ..geometry.pieces import mesh_piece_count, piece_count
@@ -67,7 +72,7 @@ from ..geometry.validity import check_part, read_back
 from ..part.boxes import ExtrusionBox
 from ..part.dedup import model_key
 from ..part.model import CADModel, Extrusion
-from ..part.recad_json import read_json
+from ..part.recad_json import SUFFIX, read_json
 from .metrics import jsd, normalize_cloud, occupancy, sample_surface, unique_and_novel
 
 #: Nodes per axis of the per-cloud distance fields.
@@ -101,6 +106,9 @@ class EvalSet:
     #: (valid parts, raw outputs) among every candidate a generator drew, where it recorded them
     #: (`recad generate` redraws rejected candidates, so its files alone hold only valid ones).
     raw: tuple[int, int] | None = None
+    #: Each valid part's file name (a model's id when the models were given, not read): its design
+    #: (`design_of`) decides its fold.
+    names: list[str] = field(default_factory=list)
 
     @property
     def valid(self) -> int:
@@ -132,27 +140,29 @@ class EvalSet:
 
 
 def models_set(name: str, models: Sequence[CADModel], total: int | None = None, *, brep: bool = False,
-               brep_limit: int | None = None) -> EvalSet:
+               brep_limit: int | None = None, names: Sequence[str] | None = None) -> EvalSet:
     """Each model checked by `validity.check_part` (built, exported to STL, read back as a
     closed, consistently wound 2-manifold and welded): the valid ones' meshes are sampled
     the way HNC-CAD samples its exported files. With `brep` (and OCP), every model's B-rep
     is checked too (`step.check_brep`), whatever its mesh check says: the evaluated sets ask
     for it, the references (thousands of parts, whose B-rep nobody reports) do not. With
-    `brep_limit`, only the first that many models are B-rep checked (about 0.1 s a part)."""
-    meshes, pieces, extrusions = [], [], []
-    for model in models:
+    `brep_limit`, only the first that many models are B-rep checked (about 0.1 s a part).
+    `names` are the models' file names (default: their ids), for the folds by design."""
+    meshes, pieces, extrusions, kept = [], [], [], []
+    for model, label in zip(models, [m.id for m in models] if names is None else names, strict=True):
         checked = check_part(model)
         if checked.valid:
             meshes.append(checked.mesh)
             pieces.append(piece_count(checked.solid.manifold))
             extrusions.append(len(model))
+            kept.append(label)
     no_brep = ocp_problem() if brep else "not asked for"
     limit = len(models) if brep_limit is None else min(brep_limit, len(models))
     verdicts = [] if no_brep else [(model.id, check_brep(model)) for model in models[:limit]]
     failures = [{"id": i, "reason": v.reason, "detail": v.detail} for i, v in verdicts if not v.valid]
     return EvalSet(name, meshes, list(models), len(models) if total is None else total, pieces, extrusions,
                    None if no_brep else len(verdicts) - len(failures), f"not computed: {no_brep}" if no_brep else "",
-                   None if no_brep else limit, brep_failures=failures)
+                   None if no_brep else limit, brep_failures=failures, names=kept)
 
 
 def _run_counts(summary: Path) -> tuple[int, tuple[int, int] | None]:
@@ -178,18 +188,20 @@ def load_set(folder: str | Path, name: str | None = None, *, brep: bool = False,
     name = name or folder.name
     paths = list(iter_model_paths(folder))
     if paths:
-        models = [m for _, m in load_models(paths) if isinstance(m, CADModel)]
+        loaded = [(path, m) for path, m in load_models(paths) if isinstance(m, CADModel)]
         summary = folder / "summary.json"
         total, raw = _run_counts(summary) if summary.is_file() else (len(paths), None)
-        return replace(models_set(name, models, total, brep=brep, brep_limit=brep_limit), raw=raw)
+        return replace(models_set(name, [m for _, m in loaded], total, brep=brep, brep_limit=brep_limit,
+                                  names=[path.name for path, _ in loaded]), raw=raw)
     files = sorted(p for p in folder.rglob("*") if p.suffix.lower().lstrip(".") in MESH_FORMATS)
-    meshes = []
+    meshes, names = [], []
     for path in files:
         mesh, _ = read_back(path.read_bytes(), path.suffix.lower().lstrip("."))
         if mesh is not None:
             meshes.append(mesh)
+            names.append(path.name)
     return EvalSet(name, meshes, None, len(files), [mesh_piece_count(m) for m in meshes],
-                   brep_note="not computed: mesh files have no B-rep")
+                   brep_note="not computed: mesh files have no B-rep", names=names)
 
 
 def sample_clouds(meshes: Sequence[trimesh.Trimesh], points: int, seed: int, center: bool) -> np.ndarray:
@@ -406,8 +418,10 @@ class Protocol:
     center: bool = True
     device: str = defaults.DEVICE
     candidates: int | None = defaults.EVAL_CANDIDATES  # None: the exact search
+    folds: int = 1  # design folds of each reference set (1: none)
 
     def describe(self) -> dict:
+        folds = {"folds": self.folds, "fold_of": "CRC-32 of the design (file name less its last _NNNN) mod folds"}
         return {"points": self.points, "n_ref": self.n_ref, "n_gen": self.n_gen or "all valid", "runs": self.runs,
                 "seed": self.seed, "device": self.device,
                 "normalization": ("centred, divided by max |p|" if self.center else "divided by max |p| (not centred)"),
@@ -417,19 +431,77 @@ class Protocol:
                 "distance_field_nodes": f"{NODES}^3",
                 "sampling": ("trimesh.sample.sample_surface on the STL read back; fresh samples each run; each "
                              "set's subset drawn from (seed, run, CRC-32 of its name)"),
-                "unique_novel": "dedup.model_key: 6-bit boxes + direction + op + 32x32 raster, in order"}
+                "unique_novel": "dedup.model_key: 6-bit boxes + direction + op + 32x32 raster, in order",
+                **(folds if self.folds > 1 else {})}
 
 
-def _subset(name: str, run: int, seed: int, n: int, limit: int | None) -> np.ndarray:
+#: A last `_NNNN` component of a file name's stem: which body of its design the part is.
+_PART_NUMBER = re.compile(r"(.+)_\d+")
+
+
+def design_of(name: str) -> str:
+    """The design of a reference file (a name or path): its name without the `.recad.json` or
+    mesh suffix and without a last `_NNNN` component, so Fusion 360 Gallery's
+    `100221_4d7b66c4_0003.recad.json` is of design `100221_4d7b66c4`; a name without such a
+    component is its own design. Folds are made of designs, not parts, because the parts of one
+    design are near copies (bodies and variants of one assembly): a split by part would put a
+    copy of a held-out part on the other side and leak."""
+    stem = Path(name).name
+    if stem.endswith(SUFFIX):
+        stem = stem[:-len(SUFFIX)]
+    elif Path(stem).suffix.lower().lstrip(".") in MESH_FORMATS:
+        stem = Path(stem).stem
+    whole = _PART_NUMBER.fullmatch(stem)
+    return whole.group(1) if whole else stem
+
+
+def fold_of(design: str, folds: int) -> int:
+    """The fold (0 to folds - 1) of a design: the CRC-32 of its name modulo `folds`. It depends on
+    the design alone, not on the set, its order or its size, so every part of a design lands in
+    one fold and a design keeps its fold whatever else is added (the Fusion 360 split is by design
+    for the same reason: its parts are near copies)."""
+    return zlib.crc32(design.encode("utf-8")) % folds
+
+
+def design_folds(names: Sequence[str], folds: int) -> list[np.ndarray]:
+    """The positions in `names` of each fold's parts (`design_of`, `fold_of`), fold by fold."""
+    of = np.array([fold_of(design_of(name), folds) for name in names], dtype=np.int64)
+    return [np.flatnonzero(of == k) for k in range(folds)]
+
+
+def _reference_folds(reference: EvalSet, folds: int) -> list[np.ndarray]:
+    """Each fold's valid parts of a reference set (one fold of all of them when `folds` is 1); a
+    ValidationError names a fold that has none."""
+    if folds < 1:
+        raise ValidationError(f"folds must be a positive number, got {folds}")
+    if folds == 1:
+        return [np.arange(reference.valid)]
+    if len(reference.names) != reference.valid:
+        raise ValidationError(f"reference {reference.name}: its parts have no file names to split by design")
+    parts = design_folds(reference.names, folds)
+    empty = [str(k) for k, p in enumerate(parts) if not len(p)]
+    if empty:
+        designs = len({design_of(name) for name in reference.names})
+        raise ValidationError(f"reference {reference.name}: design fold {', '.join(empty)} of folds 0-{folds - 1} has "
+                              f"no valid reference (its {reference.valid} valid parts are {designs} designs); "
+                              f"use fewer folds")
+    return parts
+
+
+def _subset(name: str, run: int, seed: int, n: int, limit: int | None, fold: int = 0) -> np.ndarray:
     """Set `name`'s subset of `limit` of its n valid parts in run `run`, drawn from (seed, run,
-    the name's CRC-32) alone: a row's figures do not depend on the other sets in the table."""
+    the name's CRC-32) alone: a row's figures do not depend on the other sets in the table. A
+    reference's design fold k > 0 adds k, so its folds draw apart (fold 0 draws as a set does)."""
     if limit is None or n <= limit:
         return np.arange(n)
-    rng = np.random.default_rng([seed, run, zlib.crc32(name.encode("utf-8"))])
+    rng = np.random.default_rng([seed, run, zlib.crc32(name.encode("utf-8")), *([fold] if fold else [])])
     return np.sort(rng.choice(n, limit, replace=False))
 
 
-def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> dict:
+def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None, folds: list[int] | None = None) -> dict:
+    """A method's row against one reference: COV / MMD / JSD are the mean and sd of `per_run`
+    (each run's measurement, or with design folds each run's against each fold: then `folds`
+    holds each fold's count of valid references and the row each fold's values)."""
     row = {"method": method.name, "models": method.total, "Valid": 100 * method.valid_share,
            "Valid_brep": method.valid_brep, "Valid_brep_note": method.brep_note,
            "Valid_brep_checked": method.brep_checked,
@@ -440,6 +512,10 @@ def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> d
     for metric in ("COV", "MMD", "JSD"):
         values = [r[metric] for r in per_run]
         row[metric], row[metric + "_sd"] = float(np.mean(values)), float(np.std(values))
+    if folds:
+        row["folds"] = [{"fold": k, "references": n, **{metric: [r[metric] for r in per_run if r["fold"] == k]
+                                                         for metric in ("COV", "MMD", "JSD")}}
+                        for k, n in enumerate(folds)]
     if method.models:
         unique, novel = unique_and_novel(method.models, train_keys or set())
         row["Unique"], row["Novel"] = 100 * unique, (100 * novel if train_keys is not None else None)
@@ -448,18 +524,23 @@ def _row(method: EvalSet, per_run: list[dict], train_keys: set[str] | None) -> d
 
 def evaluate(methods: Sequence[EvalSet], references: Sequence[EvalSet], protocol: Protocol,
              train_keys: set[str] | None = None, progress: Callable[[str], None] | None = None) -> dict:
-    """One table per reference set, a row per method with its per-run values. A method's
-    clouds of a run (and their fields) serve every reference."""
+    """One table per reference set, a row per method with its per-run values (per run and
+    design fold with `protocol.folds` > 1). A method's clouds of a run (and their fields) serve
+    every reference and fold; a reference's folds of a run are sampled in one go."""
     say = progress or (lambda _: None)
+    folds = [_reference_folds(ref, protocol.folds) for ref in references]  # before any work: a fold may be empty
     runs: dict[tuple[str, str], list[dict]] = {}
     ref_seconds = {ref.name: 0.0 for ref in references}
     for run in range(protocol.runs):
         refs = []
-        for reference in references:
+        for reference, parts in zip(references, folds):
             clock = time.perf_counter()
-            idx = _subset(reference.name, run, protocol.seed, reference.valid, protocol.n_ref)
-            points = sample_clouds([reference.meshes[i] for i in idx], protocol.points, run, protocol.center)
-            refs.append((reference, Clouds(points, protocol.device), occupancy(points)))
+            subsets = [p[_subset(reference.name, run, protocol.seed, len(p), protocol.n_ref, k)]
+                       for k, p in enumerate(parts)]
+            points = sample_clouds([reference.meshes[i] for i in np.concatenate(subsets)], protocol.points, run,
+                                   protocol.center)
+            for k, fold in enumerate(np.split(points, np.cumsum([len(s) for s in subsets])[:-1])):
+                refs.append((reference, k, Clouds(fold, protocol.device), occupancy(fold)))
             ref_seconds[reference.name] += time.perf_counter() - clock
         for method in methods:
             clock = time.perf_counter()
@@ -469,21 +550,26 @@ def evaluate(methods: Sequence[EvalSet], references: Sequence[EvalSet], protocol
             gen = Clouds(points, protocol.device)
             prepared = {"sampling": sampled, "fields": time.perf_counter() - clock - sampled}
             gen_occ = occupancy(points)
-            for reference, ref, ref_occ in refs:
+            for reference, fold, ref, ref_occ in refs:
                 found = nearest_matches(gen, ref, candidates=protocol.candidates)
                 seconds = {**prepared, **found.seconds}
                 r = {"COV": 100 * len(np.unique(found.row_arg)) / len(ref.points),
                      "MMD": 100 * float(found.col_min.mean()), "JSD": 100 * jsd(gen_occ, ref_occ),
                      "generated": len(points), "reference": len(ref.points), "exact_pairs": found.exact_pairs,
                      "all_pairs": len(points) * len(ref.points), "seconds": {**seconds, "total": sum(seconds.values())}}
+                if protocol.folds > 1:
+                    r = {"run": run, "fold": fold, **r}
                 runs.setdefault((method.name, reference.name), []).append(r)
-                say(f"run {run + 1}/{protocol.runs} {method.name} vs {reference.name}: COV {r['COV']:.2f} "
+                against = f"{reference.name} fold {fold}" if protocol.folds > 1 else reference.name
+                say(f"run {run + 1}/{protocol.runs} {method.name} vs {against}: COV {r['COV']:.2f} "
                     f"MMD {r['MMD']:.3f} JSD {r['JSD']:.3f}; {r['exact_pairs']:,} exact pairs of "
                     f"{r['all_pairs']:,}, {r['seconds']['total']:.0f} s")
     tables = [{"reference": {"name": ref.name, "models": ref.total, "valid": ref.valid,
                              "OnePiece": ref.one_piece(), "OnePiece_multi": ref.one_piece(multi=True),
                              "seconds_clouds": ref_seconds[ref.name]},
-               "rows": [_row(m, runs[m.name, ref.name], train_keys) for m in methods]} for ref in references]
+               "rows": [_row(m, runs[m.name, ref.name], train_keys, [len(p) for p in parts] if len(parts) > 1 else None)
+                        for m in methods]}
+              for ref, parts in zip(references, folds)]
     return {"protocol": protocol.describe(), "tables": tables}
 
 
@@ -494,12 +580,13 @@ def _cell(value: float | None, sd: float | None = None, digits: int = 2) -> str:
 
 
 def format_table(result: dict) -> str:
-    """Each reference's rows as a Markdown table (mean ± sd over runs)."""
+    """Each reference's rows as a Markdown table (mean ± sd over runs, or over runs x design folds)."""
     p, lines = result["protocol"], []
     for table in result["tables"]:
         ref = table["reference"]
+        measured = f"{p['runs']} run(s)" + (f" x {p['folds']} design folds" if "folds" in p else "")
         lines += [f"reference: {ref['name']} ({ref['valid']} valid, one piece {_cell(ref['OnePiece'], None, 1)} %, "
-                  f"multi-extrusion {_cell(ref['OnePiece_multi'], None, 1)} %); {p['runs']} run(s), "
+                  f"multi-extrusion {_cell(ref['OnePiece_multi'], None, 1)} %); {measured}, "
                   f"{p['points']} points, normalization: {p['normalization']}; search: {p['cov_mmd_search']}",
                   "| method | COV % | MMD x100 | JSD x100 | Valid % | Valid (B-rep) % | Novel % | Unique % "
                   "| OnePiece % | OnePiece multi-ext. % | exact pairs | seconds |",

@@ -20,6 +20,7 @@ from ..part.boxes import ExtrusionBox
 from ..part.curves import Circle, Profile
 from ..part.model import CADModel
 from ..part.recad_json import SUFFIX, load
+from ..part.relations import relation_summary, relations
 from ..part.sketch import Sketch
 
 #: Face aspect bins (long side / short side): each bin holds values up to its upper edge.
@@ -96,11 +97,13 @@ def _piece_shares(pieces: Counter, key: str) -> dict:
 
 def dataset_stats(root: str | Path) -> dict:
     """Counts, shares and histograms over every readable model under `root` (JSON-ready).
-    The one-piece shares build every solid; a model that does not build is counted apart."""
+    The one-piece shares build every solid; a model that does not build is counted apart.
+    "relations" gives, in percent of the multi-extrusion models, those with a coaxial,
+    centred or equal-size pair of boxes (`part.relations`)."""
     models, unreadable = 0, []
     per_model, ops, axes, loops_per_sketch = Counter(), Counter(), Counter(), Counter()
     circles, aspects, complexity, pieces = Counter(), Counter(), Counter(), Counter()
-    holed = 0
+    holed, related = 0, []
     for path, item in load_models(iter_model_paths(root)):
         if isinstance(item, RecadFileError):
             unreadable.append({"path": str(path), "error": str(item)})
@@ -112,6 +115,8 @@ def dataset_stats(root: str | Path) -> dict:
             pieces["all", one] += 1
             if len(item) > 1:
                 pieces["multi", one] += 1
+        if len(item) > 1:
+            related.append(relations(item))
         for ext in item.extrusions:
             ops[ext.box.op.value] += 1
             axes[ext.box.direction.value] += 1
@@ -146,6 +151,7 @@ def dataset_stats(root: str | Path) -> dict:
         "sketch_complexity": {label: complexity[label] for label, _ in COMPLEXITY_BINS},
         "one_piece": {**_piece_shares(pieces, "all"), "not_built": models - pieces["all", True] - pieces["all", False],
                       "multi_extrusion": _piece_shares(pieces, "multi")},
+        "relations": relation_summary(related),
     }
 
 
@@ -165,7 +171,8 @@ def _table(title: str, counts: dict[str, int]) -> list[str]:
 def format_stats(stats: dict) -> str:
     """`dataset_stats` as a plain-text report of small tables."""
     holes, circ, one = stats["sketches_with_holes"], stats["circular_loops"], stats["one_piece"]
-    multi = one["multi_extrusion"]
+    multi, rel = one["multi_extrusion"], stats["relations"]
+    related = {k: "-" if v is None else f"{v:.1f}%" for k, v in rel.items()}  # already percent
     lines = [f"dataset: {stats['root']}",
              f"models: {stats['models']} readable, {len(stats['unreadable'])} unreadable",
              f"extrusions (one sketch each): {stats['extrusions']}",
@@ -175,6 +182,9 @@ def format_stats(stats: dict) -> str:
              f"one-piece solids: {one['one_piece']} of {one['solids']} ({_pct(one['share'])}); "
              f"multi-extrusion {multi['one_piece']} of {multi['solids']} ({_pct(multi['share'])}); "
              f"{one['not_built']} models do not build",
+             f"relations in {rel['multi_extrusion_models']} multi-extrusion models: "
+             f"coaxial {related['coaxial']}, centred {related['centred']}, "
+             f"equal size {related['equal_size']}, any {related['any']}",
              ""]
     lines += _table("extrusions per model", stats["extrusions_per_model"])
     lines += _table("ops", stats["ops"]["counts"])

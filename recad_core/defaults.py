@@ -25,6 +25,11 @@ ALLOW_PIECES = False
 #: sketches; 0 turns both off). All the way: on the Fusion 360 validation split it
 #: drops fewer candidates in pieces at the same MMD (docs/results.md).
 CONNECT = 1.0
+#: Sampled boxes within this of a larger box's axis (normalized units) are moved onto it
+#: (recad_core/generation/align.py; 0 turns it off). 0.05: on the Fusion 360 validation split
+#: the coaxial share rose from 28% to 46% of multi-extrusion parts (real: 61%), JSD fell and MMD
+#: held (docs/results.md); 0.1 moved MMD the wrong way.
+ALIGN = 0.05
 
 # --- the bundled model (recad generate --model, the Blender Model preference; recad_core/bundled.py) ---
 MODEL = "fusion360"
@@ -83,6 +88,9 @@ TRAIN_EMA_POWER = 0.75
 TRAIN_EMA_MAX_DECAY = 0.999
 #: New sketch denoisers see where the other boxes meet their face (models/contact_maps.py).
 TRAIN_CONTACT_MAPS = True
+#: New sketch denoisers see one frame per extrusion, not N_max slots with padding copies, so a
+#: part pays for the extrusions it has (models/sketch_denoiser.py).
+TRAIN_ITEM_FRAMES = True
 N_MAX = 6
 CHECKPOINT_EVERY = 500
 RETRIEVAL_MAX_ENTRIES = 8192

@@ -93,7 +93,9 @@ class Sampling:
     `max_candidates` per model. `connect` (0 to 1) is how far each box sampling step pulls
     union boxes that do not touch towards each other (`connect.pull_together`); above 0, a
     part in pieces also takes other near sketches that join it (`connect.hold_together`;
-    in contour mode, the decoded rasters of near training latents)."""
+    in contour mode, the decoded rasters of near training latents). `align` (0 to 1) is how far
+    a sampled box's centre may be from a larger box's axis to be moved onto it
+    (`align.align_axes`; 0: never)."""
 
     steps: int = defaults.STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)
@@ -104,6 +106,7 @@ class Sampling:
     allow_pieces: bool = defaults.ALLOW_PIECES
     max_candidates: int = defaults.MAX_CANDIDATES
     connect: float = defaults.CONNECT
+    align: float = defaults.ALIGN
 
     def __post_init__(self) -> None:
         _positive(self.steps, "the number of sampling steps")
@@ -112,6 +115,9 @@ class Sampling:
         if isinstance(self.connect, bool) or not isinstance(self.connect, (int, float)) or not 0 <= self.connect <= 1:
             raise ValidationError(f"the connect strength must be a number from 0 to 1, got {self.connect!r}")
         object.__setattr__(self, "connect", float(self.connect))
+        if isinstance(self.align, bool) or not isinstance(self.align, (int, float)) or not 0 <= self.align <= 1:
+            raise ValidationError(f"the align radius must be a number from 0 to 1, got {self.align!r}")
+        object.__setattr__(self, "align", float(self.align))
         if not isinstance(self.allow_pieces, bool):
             raise ValidationError(f"allow_pieces must be true or false, got {self.allow_pieces!r}")
         object.__setattr__(self, "sampler", _enum(Sampler, self.sampler, "sampler"))

@@ -49,9 +49,9 @@ for name in "${models[@]}"; do
         procedural)
             [ -f data/synth/synth_report.json ] || \
                 $recad data synth --count "$COUNT" --seed "$SEED" --out data/synth --workers 2
-            # trained before contact maps and moving averages existed; --no-contact-maps and
-            # --no-ema reproduce its weights
-            train_model procedural data/synth --no-contact-maps --no-ema ;;
+            # trained before contact maps, moving averages and item frames existed;
+            # --no-contact-maps, --no-ema and --no-item-frames reproduce its weights
+            train_model procedural data/synth --no-contact-maps --no-ema --no-item-frames ;;
         fusion360)
             if [ ! -f data/fusion360/import_report.json ]; then
                 if [ ! -d "$FUSION360" ]; then

@@ -6,6 +6,7 @@ writes from the committed weights."""
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
+from diffusers.models.embeddings import Timesteps
 from safetensors.numpy import load_file, save_file
 
 from recad_core.cli import main
@@ -22,10 +24,11 @@ from recad_core.errors import RecadFileError, ValidationError
 from recad_core.generation import bundled
 from recad_core.generation.backend import resolve_backend
 from recad_core.generation.judge import Judge
-from recad_core.generation.networks.onnx_export import export_onnx
+from recad_core.generation.networks import box_float64
+from recad_core.generation.networks.onnx_export import export_onnx, graph_bytes
 from recad_core.generation.networks.sketch_vae import decode_values
 from recad_core.generation.networks.torch_networks import TorchNetworks
-from recad_core.generation.onnx_networks import GRAPHS, OnnxNetworks, export_command, sha256
+from recad_core.generation.onnx_networks import GRAPHS, OnnxNetworks, export_command, index_entry, sha256
 from recad_core.generation.pipeline import INDEX_FILE, NETWORKS, RecadPipeline, read_index
 from recad_core.options import Conditioning, Sampling
 
@@ -74,6 +77,68 @@ def test_each_graph_gives_torch_s_output_within_1e_4(both, batch: int) -> None:
         assert np.abs(a - b).max() <= 1e-4, name
 
 
+@pytest.mark.parametrize("frames", [1, 2, 5])
+def test_the_sketch_graph_takes_any_number_of_frames(both, frames: int) -> None:
+    """A sketch denoiser with item_frames sees as many frames as a part has extrusions."""
+    onnx, torch_nets = both
+    x, boxes, t = random_inputs(3, frames, np.random.default_rng(frames))["sketch_denoiser"]
+    a, b = onnx.sketch_eps(x, boxes, t), torch_nets.sketch_eps(x, boxes, t)
+    assert a.shape == (3, frames, 3, 4, 4) and np.abs(a - b).max() <= 1e-4
+
+
+def test_the_box_denoiser_s_predictions_are_the_same_float32_numbers_on_both_backends(both) -> None:
+    """Both run it in float64 (`box_float64`), so rounding to float32 hides their difference:
+    in float32 they differed by about 2e-6, which ten sampling steps made 1e-5 in the boxes."""
+    onnx, torch_nets = both
+    x, guide, t = random_inputs(256, onnx.n_max, np.random.default_rng(3))["box_denoiser"]
+    a, b = onnx.box_eps(x, guide, t), torch_nets.box_eps(x, guide, t)
+    assert np.abs(a - b).max() <= 1e-6 and np.mean(a == b) >= 0.999
+    with torch.no_grad():  # and the float64 copy is the trained float32 network
+        float32 = torch_nets.box_denoiser(*(torch.as_tensor(v) for v in (x, guide, t))).numpy()
+    assert np.abs(float32 - b).max() <= 1e-4
+
+
+def test_a_float32_box_graph_exported_before_the_float64_ones_still_runs(copied: Path) -> None:
+    nets = RecadPipeline.from_pretrained(copied, backend="torch").networks
+    g = torch.Generator().manual_seed(0)
+    inputs = (torch.randn(2, nets.n_max, 6, generator=g), torch.randn(2, nets.n_max, 5, generator=g),
+              torch.tensor([10, 500]))
+    (copied / "onnx" / "box_denoiser.onnx").write_bytes(graph_bytes("box_denoiser", nets.box_denoiser, inputs))
+    index = json.loads((copied / INDEX_FILE).read_text())
+    index["onnx"]["box_denoiser"] = index_entry(copied, "box_denoiser",
+                                                copied / "box_denoiser" / "diffusion_pytorch_model.safetensors")
+    (copied / INDEX_FILE).write_text(json.dumps(index))
+    onnx = RecadPipeline.from_pretrained(copied, backend="onnx").networks
+    x, guide, t = random_inputs(7, nets.n_max, np.random.default_rng(4))["box_denoiser"]
+    assert onnx.input_types["box_denoiser"]["x"] is np.float32
+    assert np.abs(onnx.box_eps(x, guide, t) - nets.box_eps(x, guide, t)).max() <= 1e-4
+
+
+def test_erf_without_erf_is_erf_to_float64_precision() -> None:
+    z = np.linspace(-10, 10, 400_001)
+    exact = np.array([math.erf(v) for v in z])
+    assert np.abs(box_float64.erf(torch.as_tensor(z)).numpy() - exact).max() <= 4e-15
+    x = torch.linspace(-20, 20, 100_001, dtype=torch.float64)
+    assert torch.allclose(box_float64.Gelu()(x), torch.nn.functional.gelu(x), rtol=0, atol=4e-15)
+
+
+def test_the_float64_sinusoid_is_diffusers_timestep_embedding() -> None:
+    t = torch.arange(1000)
+    for channels, flip, shift in ((128, True, 0), (33, False, 1)):
+        theirs = Timesteps(channels, flip_sin_to_cos=flip, downscale_freq_shift=shift)
+        ours = box_float64.Sinusoid(theirs)(t)
+        assert ours.dtype == torch.float64 and ours.shape == (1000, channels)
+        assert torch.allclose(ours.float(), theirs(t), rtol=0, atol=2e-4)  # float32 angles up to 999 rad
+
+
+def test_the_float64_copy_leaves_the_trained_network_as_it_was(both) -> None:
+    _, torch_nets = both
+    assert next(torch_nets.box_denoiser.parameters()).dtype == torch.float32
+    assert next(torch_nets.box_float64.parameters()).dtype == torch.float64
+    assert all(isinstance(layer.activation, box_float64.Gelu) for layer in torch_nets.box_float64.encoder.layers)
+    assert not any(isinstance(m, box_float64.Gelu) for m in torch_nets.box_denoiser.modules())
+
+
 def test_the_configs_facts_are_torch_s(both) -> None:
     onnx, torch_nets = both
     assert (onnx.n_max, onnx.latent_scale, onnx.guidance_histogram, onnx.device) == (
@@ -83,14 +148,14 @@ def test_the_configs_facts_are_torch_s(both) -> None:
 # --- the same parts --------------------------------------------------------------------------
 
 def same_extrusions(a, b) -> bool:
-    """Same ops and directions, boxes within 1e-5, the same sketches."""
+    """Same ops and directions, boxes within 1e-6, the same sketches."""
     if a is None or b is None or len(a.extrusions) != len(b.extrusions):
         return False
     for x, y in zip(a.extrusions, b.extrusions):
         if (x.box.direction, x.box.op) != (y.box.direction, y.box.op):
             return False
-        if not (np.allclose(x.box.min, y.box.min, rtol=0, atol=1e-5)
-                and np.allclose(x.box.max, y.box.max, rtol=0, atol=1e-5)):
+        if not (np.allclose(x.box.min, y.box.min, rtol=0, atol=1e-6)
+                and np.allclose(x.box.max, y.box.max, rtol=0, atol=1e-6)):
             return False
         if x.sketch.to_dict() != y.sketch.to_dict():
             return False
@@ -102,20 +167,20 @@ def backends() -> dict[str, RecadPipeline]:
     return {name: RecadPipeline.from_pretrained(backend=name) for name in ("onnx", "torch")}
 
 
-@pytest.mark.parametrize("conditioning, mode, count, at_least", [
-    (Conditioning(), "retrieval", 16, 15),
-    (Conditioning(), "contour", 16, 15),  # the decoded rasters themselves
-    (read_boxes(TABLE), "retrieval", 8, 7),
+@pytest.mark.parametrize("conditioning, mode, count", [
+    (Conditioning(), "retrieval", 16),
+    (Conditioning(), "contour", 16),  # the decoded rasters themselves
+    (read_boxes(TABLE), "retrieval", 8),
 ], ids=["noise", "noise, contours", "table boxes"])
 def test_the_onnx_backend_makes_the_torch_backend_s_parts(backends, conditioning: Conditioning, mode: str,
-                                                           count: int, at_least: int) -> None:
+                                                           count: int) -> None:
     sampling = Sampling(mode=mode)
     judge = Judge.of(sampling, conditioning)
     drawn = {name: pipeline.generate(count=count, seed=0, sampling=sampling, conditioning=conditioning, judge=judge)
              for name, pipeline in backends.items()}
     assert all(d.verdict.accepted for ds in drawn.values() for d in ds)  # every part valid on both
     same = sum(same_extrusions(a.model, b.model) for a, b in zip(drawn["onnx"], drawn["torch"]))
-    assert same >= at_least, f"{same} of {count} the same"
+    assert same == count, f"{same} of {count} the same"
 
 
 def test_auto_is_onnx_on_the_cpu_and_torch_on_cuda() -> None:

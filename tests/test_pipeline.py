@@ -197,16 +197,18 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
 
 def test_sampling_options_round_trip_and_refuse_bad_values():
     sampling = Sampling(steps=7, sampler="ddpm", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
-                        batch_size=3, allow_pieces=True, max_candidates=2, connect=0.5)
+                        batch_size=3, allow_pieces=True, max_candidates=2, connect=0.5, align=0.05)
     assert sampling.sampler is Sampler.DDPM and sampling.mode is Mode.CONTOUR
     data = sampling.to_dict()
     assert data == {"steps": 7, "sampler": "ddpm", "mode": "contour", "guidance": "z:union,x:subtract",
-                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2, "connect": 0.5}
+                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2, "connect": 0.5,
+                    "align": 0.05}
     assert Sampling.from_dict(json.loads(json.dumps(data))) == sampling
     assert Sampling.from_dict({}) == Sampling()
     for bad in ({"steps": 0}, {"steps": "5"}, {"sampler": "euler"}, {"mode": "vector"}, {"batch_size": -1},
                 {"guidance": "x:subtract"}, {"guidance": 3}, {"allow_pieces": "yes"}, {"max_candidates": 0},
-                {"connect": 1.5}, {"connect": -0.1}, {"connect": "1"}, {"connect": True}):
+                {"connect": 1.5}, {"connect": -0.1}, {"connect": "1"}, {"connect": True}, {"align": -0.01},
+                {"align": 2}, {"align": False}):
         with pytest.raises(ValidationError):
             Sampling.from_dict(bad)
 
@@ -358,6 +360,42 @@ def test_each_kind_is_taken_from_its_own_slots_and_an_unusable_box_gives_way_to_
     unusable = {0, 1}  # the plate's slots cannot be built: the boss is the union item's box
     taken = take_slots(coords, guide, [0, 0, 0, 1], 0, lambda slot: None if slot in unusable else f"built {slot}")
     assert taken == [(2, "built 2"), (3, "built 3")]
+
+
+def test_item_frames_are_each_item_s_first_slot_in_slot_order():
+    assert list(enc.first_slots(np.array([2, 0, 2, 1, 0, 0]))) == [0, 1, 3]
+    assert list(enc.first_slots(np.array([0, 0, 0, 0]))) == [0]
+
+
+def item_frames_pipeline(pipeline) -> RecadPipeline:
+    """The tiny pipeline with a sketch denoiser that takes one frame per extrusion."""
+    vae, boxes, _ = tiny_parts()
+    sketches = SketchDenoiser(cond_dim=16, own_box_channels=2, block_channels=(8, 16), head_dim=8, groups=4,
+                              item_frames=True)
+    return RecadPipeline(TorchNetworks(vae, boxes, sketches), pipeline.retrieval, schedule=pipeline.schedule)
+
+
+def test_an_item_frames_pipeline_samples_the_sketches_of_the_extrusions_only(pipeline):
+    """Each model's sketches are sampled for the slots its extrusions are built from, one a
+    item: a two-item model costs two frames, not N_max, and is built of those slots."""
+    items = item_frames_pipeline(pipeline)
+    seen = {}  # frames -> the rows sampled together with that many (one group per count)
+    sketch_eps = items.networks.sketch_eps
+    items.networks.sketch_eps = lambda x, b, t: seen.update({x.shape[1]: x.shape[0]}) or sketch_eps(x, b, t)
+    guidance = [(Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)]
+    drawn = items.generate(count=6, seed=1, sampling=Sampling(steps=2, guidance=guidance))
+    assert sum(seen.values()) == 6 and max(seen) <= 2
+    built = [d.model for d in drawn if d.model is not None]
+    assert built and all(len(m.extrusions) <= 2 for m in built)
+    assert max(len(m.extrusions) for m in built) == 2
+
+
+def test_item_frames_take_the_slot_each_item_is_built_from_and_given_items_first(pipeline):
+    coords, guide = _slots((PLATE, Z_UNION), (BOSS, Z_UNION), (BOSS, Z_UNION), (PLATE, Z_UNION))
+    items = item_frames_pipeline(pipeline)
+    assert items._frames(coords[None], guide[None], [[0, 1, 1, 0]], 0) == [[0, 1]]
+    assert items._frames(coords[None], guide[None], [[1, 0, 0, 1]], 1) == [[0, 1]]  # item 0 given: its first slot
+    assert pipeline._frames(coords[None], guide[None], [[0, 1, 1, 0]], 0) == [[0, 1, 2, 3]]  # every slot
 
 
 def test_given_items_keep_their_slots_and_only_new_items_are_taken():

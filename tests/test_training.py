@@ -178,6 +178,24 @@ def test_sketch_loss_goes_down_and_config_carries_latent_scale(data_dir: Path, v
     assert config["latent_scale"] == pytest.approx(summary["latent_scale"]) and summary["latent_scale"] > 0
 
 
+def test_an_item_frames_sketch_denoiser_trains_on_one_frame_per_extrusion(data_dir: Path, vae_out: Path,
+                                                                          tmp_path: Path, monkeypatch) -> None:
+    from recad_core.generation.networks.sketch_denoiser import SketchDenoiser
+    from recad_core.training.data import load_training_data
+
+    frames = set()
+    forward = SketchDenoiser.forward
+    monkeypatch.setattr(SketchDenoiser, "forward", lambda self, x, b, t: frames.add(x.shape[1]) or forward(self, x, b, t))
+    sizes = {len(m) for m in load_training_data(data_dir, 6).models}
+    for item_frames, seen in ((True, sizes), (False, {6})):
+        frames.clear()
+        out = with_vae(vae_out, tmp_path / str(item_frames))
+        train_sketches(data_dir, out, steps=6, batch_size=8, network={**SKETCH_NET, "item_frames": item_frames},
+                       progress=False)
+        assert json.loads((out / "sketch_denoiser" / "config.json").read_text())["item_frames"] is item_frames
+        assert frames <= seen and len(frames) >= min(2, len(seen))
+
+
 def test_sketches_and_retrieval_need_a_trained_vae(data_dir: Path, tmp_path: Path) -> None:
     with pytest.raises(TrainingError, match="no trained sketch VAE.*recad train vae"):
         train_sketches(data_dir, tmp_path, steps=1, batch_size=2, network=SKETCH_NET, progress=False)

@@ -143,7 +143,7 @@ def add_model_options(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = C
 
 def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
                          elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
-    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates and --connect,
+    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates, --connect and --align,
     each named as the `options.Sampling` field it sets (`options.sampling_of` reads them);
     `prefix` starts their help (e.g. "--generate: ")."""
 
@@ -166,6 +166,8 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
     option("--connect", defaults.CONNECT, "how far each box sampling step pulls union boxes that do not touch "
            "towards each other, 0 to 1; above 0, a part still in pieces also takes other near training sketches "
            "that join it (in contour mode, their latents decoded); 0 turns both off", type=float, metavar="S")
+    option("--align", defaults.ALIGN, "move each sampled box whose centre is within R of a larger box's axis "
+           "(same direction) onto it, 0 to 1 in normalized units; 0 turns it off", type=float, metavar="R")
 
 
 def check_device(device: str) -> None:

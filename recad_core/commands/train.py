@@ -75,6 +75,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--contact-maps", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_CONTACT_MAPS,
                    help="sketches: let each frame see where the other boxes meet its face (default: "
                         f"{'on' if defaults.TRAIN_CONTACT_MAPS else 'off'}; the procedural model was trained without)")
+    p.add_argument("--item-frames", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_ITEM_FRAMES,
+                   help="sketches: one frame per extrusion rather than N_max slots with padding copies (default: "
+                        f"{'on' if defaults.TRAIN_ITEM_FRAMES else 'off'}; the procedural model was trained without)")
     p.add_argument("--ema", action=argparse.BooleanOptionalAction, default=None,
                    help="save a moving average of the weights rather than the last step's (default per stage: "
                         f"{_per_stage({k: 'on' if v else 'off' for k, v in defaults.TRAIN_EMA.items()})})")
@@ -98,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("ema", args.ema))
                  if v is not None}
         if args.stage == "sketches":
-            given["network"] = {"contact_maps": args.contact_maps}
+            given["network"] = {"contact_maps": args.contact_maps, "item_frames": args.item_frames}
         s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **given, **common)
         resumed = f", resumed at step {s['resumed_from']}" if s["resumed_from"] else ""
         line = (f"{s['stage']}: {s['steps']} steps{resumed} in {s['seconds']:.0f} s on {s['world_size']} "

@@ -38,11 +38,13 @@ def rasters_of(decoded: np.ndarray) -> np.ndarray:
 
 class Networks(Protocol):
     """The three networks of a trained pipeline, and the facts of their configs the pipeline
-    needs: slots per part (`n_max`), the sketch latents' scale, the training histogram of
+    needs: slots per part (`n_max`), the sketch latents' scale, whether the sketch denoiser
+    takes one frame per extrusion (`item_frames`) or every slot, the training histogram of
     (direction, op) sets and the device they run on."""
 
     n_max: int
     latent_scale: float
+    item_frames: bool
     guidance_histogram: list
     device: str
 
@@ -50,7 +52,8 @@ class Networks(Protocol):
         """Noisy boxes (B, N, 6), guidance (B, N, 5), timesteps (B,) -> predicted noise (B, N, 6)."""
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Noisy latents (B, N, 3, 4, 4), boxes E (B, N, 11), timesteps (B,) -> predicted noise."""
+        """Noisy latents (B, F, 3, 4, 4), boxes E (B, F, 11), timesteps (B,) -> predicted noise;
+        F is N_max, or with item_frames any number of extrusions."""
 
     def decode(self, latents: np.ndarray) -> np.ndarray:
         """Latents (K, 3, 4, 4) -> boolean rasters (K, 32, 32), thresholded at one half."""

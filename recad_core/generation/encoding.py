@@ -48,6 +48,19 @@ def padded_sources(n: int, n_max: int, rng: np.random.Generator) -> np.ndarray:
     return source
 
 
+def first_slots(source: np.ndarray) -> np.ndarray:
+    """Each item's first slot, in slot order: the frames of a sketch denoiser that sees every
+    item once (`SketchDenoiser` with item_frames). Slots are shuffled, so the items come in a
+    random order."""
+    return np.sort(np.unique(np.asarray(source), return_index=True)[1])
+
+
+def take_frames(a: np.ndarray, rows: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """Rows `rows` of the per-slot array `a` (B, N, ...), each with only its frames: slots[r]
+    (R, F), in that order."""
+    return np.take_along_axis(a[rows], slots.reshape(slots.shape + (1,) * (a.ndim - 2)), 1)
+
+
 def encode_model(model: CADModel, n_max: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
     """Arrays of one model, padded to n_max slots by duplicating random extrusions, shuffled.
     `count` is the real number of extrusions; `source` says which extrusion fills each slot."""

@@ -6,8 +6,8 @@ safetensors by `recad export onnx` (`networks.onnx_export`, the torch side). Its
 each graph with the sha256 of the file and of the safetensors it was exported from, so a
 graph that is missing, or was exported from other weights than the folder now holds, is a
 RecadFileError that names the command to run, never a silently different model. The facts
-the pipeline needs (n_max, latent_scale, the guidance histogram) come from the components'
-config.json files, as plain JSON.
+the pipeline needs (n_max, latent_scale, item_frames, the guidance histogram) come from the
+components' config.json files, as plain JSON.
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ ONNX_DIR = "onnx"
 WEIGHTS_FILE = "diffusion_pytorch_model.safetensors"
 #: The ONNX opset of every graph: fixed, so that the same torch exports the same bytes.
 OPSET = 17
+#: ONNX input type -> the numpy type fed to it.
+_INPUT_TYPES = {"tensor(float)": np.float32, "tensor(double)": np.float64, "tensor(int64)": np.int64}
 #: The errors ONNX Runtime raises for a model file it cannot load.
 _LOAD_ERRORS = (ort_errors.Fail, ort_errors.InvalidArgument, ort_errors.NoSuchFile, ort_errors.InvalidProtobuf,
                 ort_errors.InvalidGraph, ort_errors.NotImplemented, ort_errors.RuntimeException)
@@ -39,17 +41,22 @@ _LOAD_ERRORS = (ort_errors.Fail, ort_errors.InvalidArgument, ort_errors.NoSuchFi
 @dataclass(frozen=True)
 class Graph:
     """One exported network: the component whose weights it holds, its inputs (the first
-    axis of each is the batch) and its output."""
+    axis of each is the batch), its output, the ONNX Runtime fusions its session leaves out,
+    and which arrays have a frame axis."""
 
     component: str
     inputs: tuple[str, ...]
     output: str
+    disabled_fusions: tuple[str, ...] = ()
+    #: The inputs and output whose axis 1 is the frames, of any number (`SketchDenoiser`'s item_frames).
+    framed: tuple[str, ...] = ()
 
 
-#: Graph name (its file is onnx/<name>.onnx) -> what it is.
+#: Graph name (its file is onnx/<name>.onnx) -> what it is. The box denoiser is a float64
+#: graph (`networks.box_float64`), and ONNX Runtime's fused SiLU (QuickGelu) is float32 only.
 GRAPHS = {
-    "box_denoiser": Graph("box_denoiser", ("x", "guide", "t"), "eps"),
-    "sketch_denoiser": Graph("sketch_denoiser", ("x", "boxes", "t"), "eps"),
+    "box_denoiser": Graph("box_denoiser", ("x", "guide", "t"), "eps", ("QuickGeluFusion",)),
+    "sketch_denoiser": Graph("sketch_denoiser", ("x", "boxes", "t"), "eps", framed=("x", "boxes", "eps")),
     "vae_decoder": Graph("vae", ("latents",), "decoded"),
     "vae_encoder": Graph("vae", ("rasters",), "mean"),
 }
@@ -113,11 +120,22 @@ def session_options(threads: int = 0) -> ort.SessionOptions:
     return options
 
 
-def _session(path: Path, data: bytes, options: ort.SessionOptions) -> ort.InferenceSession:
+def _session(path: Path, data: bytes, options: ort.SessionOptions, graph: Graph) -> ort.InferenceSession:
     try:
-        return ort.InferenceSession(data, sess_options=options, providers=["CPUExecutionProvider"])
+        return ort.InferenceSession(data, sess_options=options, providers=["CPUExecutionProvider"],
+                                    disabled_optimizers=list(graph.disabled_fusions))
     except _LOAD_ERRORS as exc:
         raise RecadFileError(f"{path}: ONNX Runtime cannot load it ({type(exc).__name__}: {exc})") from None
+
+
+def _input_types(name: str, session: ort.InferenceSession) -> dict[str, type]:
+    """Input name -> numpy type of graph `name`'s session; a graph with other inputs than
+    `GRAPHS` names is a RecadFileError."""
+    types = {i.name: _INPUT_TYPES.get(i.type) for i in session.get_inputs()}
+    if set(types) != set(GRAPHS[name].inputs) or None in types.values():
+        raise RecadFileError(f"the ONNX graph of the {name} takes {sorted(types)}, expected "
+                             f"{list(GRAPHS[name].inputs)} (float, double or int64)")
+    return types
 
 
 def _config(folder: Path, what: str) -> dict:
@@ -134,11 +152,13 @@ class OnnxNetworks:
     device = "cpu"
 
     def __init__(self, sessions: dict[str, ort.InferenceSession], *, n_max: int, latent_scale: float,
-                 guidance_histogram: list, threads: int = 0):
+                 guidance_histogram: list, item_frames: bool = False, threads: int = 0):
         self.sessions = sessions
+        self.input_types = {name: _input_types(name, session) for name, session in sessions.items()}
         self.threads = threads
         self.n_max = n_max
         self.latent_scale = latent_scale
+        self.item_frames = item_frames
         self.guidance_histogram = guidance_histogram
 
     @classmethod
@@ -148,36 +168,36 @@ class OnnxNetworks:
         boxes = _config(folders["box_denoiser"], "box denoiser")
         sketches = _config(folders["sketch_denoiser"], "sketch denoiser")
         n_max, scale, histogram = boxes.get("n_max"), sketches.get("latent_scale"), boxes.get("guidance_histogram")
-        if not isinstance(n_max, int) or not isinstance(scale, (int, float)) or not isinstance(histogram,
-                                                                                              (list, type(None))):
-            raise RecadFileError(f"{root}: the denoisers' configs need n_max (an integer), latent_scale (a number) "
-                                 f"and guidance_histogram (a list or null)")
+        item_frames = sketches.get("item_frames", False)  # saved before the option: N_max slots
+        if not isinstance(n_max, int) or not isinstance(scale, (int, float)) or not isinstance(
+                histogram, (list, type(None))) or not isinstance(item_frames, bool):
+            raise RecadFileError(f"{root}: the denoisers' configs need n_max (an integer), latent_scale (a number), "
+                                 f"guidance_histogram (a list or null) and item_frames (true or false, if given)")
         options = session_options(threads)
         sessions = {name: _session(root / ONNX_DIR / f"{name}.onnx", checked_graph(root, name, entries.get(name)),
-                                   options) for name in GRAPHS}
+                                   options, graph) for name, graph in GRAPHS.items()}
         return cls(sessions, n_max=n_max, latent_scale=float(scale), guidance_histogram=histogram or [],
-                   threads=threads)
+                   item_frames=item_frames, threads=threads)
 
     def _run(self, name: str, *arrays: np.ndarray) -> np.ndarray:
-        graph = GRAPHS[name]
-        return self.sessions[name].run([graph.output], dict(zip(graph.inputs, arrays)))[0]
+        """Graph `name` on `arrays`, each given in the type its input declares (a box denoiser
+        exported before the float64 graphs takes float32), as float32."""
+        graph, types = GRAPHS[name], self.input_types[name]
+        feeds = {i: np.ascontiguousarray(a, types[i]) for i, a in zip(graph.inputs, arrays)}
+        return self.sessions[name].run([graph.output], feeds)[0].astype(np.float32, copy=False)
 
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return self._run("box_denoiser", _f32(x), _f32(guide), np.ascontiguousarray(t, np.int64))
+        return self._run("box_denoiser", x, guide, t)
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return self._run("sketch_denoiser", _f32(x), _f32(boxes), np.ascontiguousarray(t, np.int64))
+        return self._run("sketch_denoiser", x, boxes, t)
 
     def decode(self, latents: np.ndarray) -> np.ndarray:
-        return rasters_of(self._run("vae_decoder", _f32(latents)))
+        return rasters_of(self._run("vae_decoder", latents))
 
     def encode(self, rasters: np.ndarray) -> np.ndarray:
-        return self._run("vae_encoder", _f32(np.asarray(rasters)[:, None]))
+        return self._run("vae_encoder", np.asarray(rasters)[:, None])
 
     def runtime(self) -> dict:
         return {"backend": "onnx", "version": ort.__version__, "device": self.device,
                 "threads": self.threads or "default (one per physical core)"}
-
-
-def _f32(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a, np.float32)

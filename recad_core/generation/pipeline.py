@@ -42,7 +42,8 @@ from ..part.model import CADModel, Extrusion
 from ..part.recad_json import read_json
 from ..part.sketch import Sketch
 from . import encoding as enc
-from .assembly import SOURCE, Generated, SampledSet, assemble, take_slots
+from .align import align_axes
+from .assembly import MIN_BOX_SIZE, SOURCE, Generated, SampledSet, assemble, take_slots
 from .bundled import INDEX_FILE, installed_folder
 from .backend import Networks, resolve_backend
 from .connect import SKETCH_CHOICES, pull_together
@@ -229,7 +230,8 @@ class RecadPipeline:
                        mask: np.ndarray | None = None, n_given: int = 0) -> np.ndarray:
         """Boxes (B, N, 6) for the slots' guides; with `sampling.connect`, the union slots that
         `assembly.assemble` takes of the boxes predicted so far (`take_slots`), and each given
-        item's first slot, are pulled into contact as they are denoised."""
+        item's first slot, are pulled into contact as they are denoised; with `sampling.align`,
+        the sampled boxes near a larger one's axis are put on it first (`align_axes`)."""
         movable = ~mask[..., 0] if mask is not None else np.ones(guide.shape[:2], bool)
         is_union = guide[..., 3 + enc.OPS.index(Op.UNION)] > 0.5
         # a set with one union item has nothing to pull together
@@ -255,20 +257,50 @@ class RecadPipeline:
 
         coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler,
                         steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
+        if sampling.align > 0:
+            coords = align_axes(coords, guide, movable, sampling.align)
         if sampling.connect == 0:
             return coords
         return pull_together(coords, unions(coords), movable, strength=1.0)
 
-    def _sample_latents(self, boxes: np.ndarray, sampling: Sampling, rngs: list[np.random.Generator], *,
-                        known: np.ndarray | None = None, mask: np.ndarray | None = None) -> np.ndarray:
-        def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-            return self.networks.sketch_eps(x, boxes, t)
+    def _frames(self, coords: np.ndarray, guide: np.ndarray, sources: list[list[int]], n_given: int) -> list[list[int]]:
+        """The slots each model's sketches are sampled for: every slot, or, for a sketch
+        denoiser with item_frames, one per extrusion the part can be built of (each given
+        item's first slot and the slots `take_slots` takes for the new items by their boxes
+        alone), in slot order."""
+        if not self.networks.item_frames:
+            return [list(range(self.n_max))] * len(sources)
+        frames = []
+        for b, source in enumerate(sources):
+            def box(slot: int, b: int = b) -> int | None:
+                return slot if enc.decode_box(coords[b, slot], guide[b, slot], MIN_BOX_SIZE) is not None else None
 
+            new = take_slots(coords[b], guide[b], source, n_given, box)
+            frames.append(sorted([source.index(i) for i in range(n_given)] + [slot for slot, _ in new]))
+        return frames
+
+    def _sample_latents(self, boxes: np.ndarray, frames: list[list[int]], sampling: Sampling,
+                        rngs: list[np.random.Generator], *, known: np.ndarray | None = None,
+                        mask: np.ndarray | None = None) -> np.ndarray:
+        """Latent sketches (B, N, 3, 4, 4) of the slots `frames` names (zeros elsewhere), the
+        models with as many frames sampled together."""
         scale = np.float32(self.networks.latent_scale)
-        shape = (boxes.shape[0], self.n_max, 3, 4, 4)
-        known = None if known is None else known / scale
-        return sample(eps, shape, rngs, kind=sampling.sampler, steps=sampling.steps, schedule=self.schedule,
-                      known=known, known_mask=mask) * scale
+        latents = np.zeros((boxes.shape[0], self.n_max, 3, 4, 4), np.float32)
+        for count in sorted({len(f) for f in frames} - {0}):  # no frame: every sampled box is degenerate
+            rows = np.array([b for b, f in enumerate(frames) if len(f) == count])
+            slots = np.array([frames[b] for b in rows])
+
+            framed = enc.take_frames(boxes, rows, slots)
+
+            def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+                return self.networks.sketch_eps(x, framed, t)
+
+            given = None if known is None else enc.take_frames(known, rows, slots) / scale
+            x = sample(eps, (len(rows), count, 3, 4, 4), [rngs[b] for b in rows], kind=sampling.sampler,
+                       steps=sampling.steps, schedule=self.schedule, known=given,
+                       known_mask=None if mask is None else enc.take_frames(mask, rows, slots))
+            latents[rows[:, None], slots] = x * scale
+        return latents
 
     def encode_sketches(self, rasters: np.ndarray) -> np.ndarray:
         """VAE posterior means (K, 3, 4, 4) of boolean rasters (K, 32, 32)."""
@@ -407,10 +439,16 @@ class RecadPipeline:
                     if i < len(fixed):
                         known_latents[b, slot] = fixed_latents[i]
             mask = known[..., None, None, None]
-        latents = self._sample_latents(np.concatenate([coords, guide], axis=-1), sampling, rngs, known=known_latents,
-                                       mask=mask)
+        frames = self._frames(coords, guide, sources, len(boxes or fixed))
+        latents = self._sample_latents(np.concatenate([coords, guide], axis=-1), frames, sampling, rngs,
+                                       known=known_latents, mask=mask)
         clock = self._lap("sketches", clock)
-        sketches, choices = self._sketches_and_choices(latents.reshape(-1, 3, 4, 4), sampling)
+        framed = [b * self.n_max + slot for b, f in enumerate(frames) for slot in f]
+        sketches, choices = [None] * latents.shape[0] * self.n_max, [[]] * latents.shape[0] * self.n_max
+        if framed:
+            for k, sketch, near_ones in zip(framed, *self._sketches_and_choices(latents.reshape(-1, 3, 4, 4)[framed],
+                                                                               sampling)):
+                sketches[k], choices[k] = sketch, near_ones
         rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(len(indices))]
 
         def near(entries: list[int]) -> list[Sketch]:

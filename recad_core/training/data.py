@@ -158,8 +158,8 @@ def guidance_histogram(models: list[CADModel]) -> list:
 def box_sets(data: TrainingData, rng: np.random.Generator) -> Arrays:
     """One epoch of models in a shuffled order, each padded to n_max slots with fresh random
     duplicates in shuffled slots (and, with augmentation, under a random symmetry each):
-    coords (M, n_max, 6), guide (M, n_max, 5) and raster (M, n_max), the unique raster of
-    each slot."""
+    coords (M, n_max, 6), guide (M, n_max, 5), raster (M, n_max), the unique raster of
+    each slot, and source (M, n_max), the extrusion each slot holds."""
     order = rng.permutation(len(data.models))
     encoded = [encode_model(data.models[m], data.n_max, rng) for m in order]
     coords, guide = np.stack([e["coords"] for e in encoded]), np.stack([e["guide"] for e in encoded])
@@ -170,7 +170,7 @@ def box_sets(data: TrainingData, rng: np.random.Generator) -> Arrays:
             rows = chosen == s
             coords[rows], guide[rows], codes = transform_boxes(coords[rows], guide[rows], SYMMETRIES[s])
             raster[rows] = data.flips[raster[rows], codes]
-    return {"coords": coords, "guide": guide, "raster": raster}
+    return {"coords": coords, "guide": guide, "raster": raster, "source": np.stack([e["source"] for e in encoded])}
 
 
 class EpochBatches:

@@ -29,6 +29,7 @@ import torch
 from diffusers import AutoencoderKL
 
 from .. import defaults
+from ..generation import encoding as enc
 from ..generation.diffusion import ddpm_loss, load_schedule, save_schedule, train_scheduler
 from ..generation.networks.box_denoiser import BoxDenoiser
 from ..generation.networks.onnx_export import export_onnx
@@ -129,22 +130,38 @@ def train_sketches(data_dir: str | Path, out_dir: str | Path, *, steps: int = de
                    network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
                    one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["sketches"]) -> dict:
     """Stage 2, the sketch denoiser: noise on the slots' VAE latents / latent_scale
-    (B, n_max, 3, 4, 4) given the boxes E = E_c || E_g (B, n_max, 11). latent_scale, the std
-    of all unique rasters' latents, goes into its config. Saved to OUT/sketch_denoiser."""
+    (B, n_max, 3, 4, 4) given the boxes E = E_c || E_g (B, n_max, 11); with item_frames (the
+    default), on one frame per extrusion (`encoding.first_slots`), the rows of each extrusion
+    count a pass of their own. latent_scale, the std of all unique rasters' latents, goes
+    into its config. Saved to OUT/sketch_denoiser."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     latents = _encode_all(_load_vae(out, dev), RasterDataset(data.rasters), dev)
     latent_scale = float(latents.std())
     latents = latents / latent_scale
     scheduler = _schedule(out)
+    config = {"latent_scale": latent_scale, "contact_maps": defaults.TRAIN_CONTACT_MAPS,
+              "item_frames": defaults.TRAIN_ITEM_FRAMES, **(network or {})}
+
+    def set_loss(model, boxes: torch.Tensor, raster: torch.Tensor, generator) -> torch.Tensor:
+        boxes = boxes.to(dev)
+        denoise = lambda x, t: model(x.to(dev), boxes, t.to(dev)).to(x.device)  # noqa: E731
+        return ddpm_loss(denoise, latents[raster], scheduler, generator)
 
     def loss_fn(model, batch, generator):
-        boxes = torch.cat([batch["coords"], batch["guide"]], dim=-1).to(dev)
-        denoise = lambda x, t: model(x.to(dev), boxes, t.to(dev)).to(x.device)  # noqa: E731
-        return ddpm_loss(denoise, latents[batch["raster"]], scheduler, generator), {}
+        boxes = torch.cat([batch["coords"], batch["guide"]], dim=-1)
+        if not config["item_frames"]:
+            return set_loss(model, boxes, batch["raster"], generator), {}
+        frames = [enc.first_slots(source) for source in batch["source"].numpy()]
+        loss = torch.zeros(())
+        for count in sorted({len(f) for f in frames}):
+            rows = np.array([b for b, f in enumerate(frames) if len(f) == count])
+            slots = np.stack([frames[b] for b in rows])
+            framed = [torch.as_tensor(enc.take_frames(a.numpy(), rows, slots)) for a in (boxes, batch["raster"])]
+            loss = loss + set_loss(model, *framed, generator) * (len(rows) / len(frames))
+        return loss, {}
 
     summary = train(RunConfig("sketches", out, steps, batch_size, lr, seed, device, checkpoint_every, progress, ema),
-                    lambda: SketchDenoiser(**{"latent_scale": latent_scale, "contact_maps": defaults.TRAIN_CONTACT_MAPS,
-                                              **(network or {})}), loss_fn,
+                    lambda: SketchDenoiser(**config), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / SKETCH_DIR))
     _finish(out, scheduler)
     return {**summary, **data.counts(), "latent_scale": latent_scale, "model": str(out / SKETCH_DIR)}

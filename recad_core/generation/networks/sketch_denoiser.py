@@ -5,8 +5,13 @@ sketches of one model, conditioned on the embedded boxes MLP(W E) by cross-atten
 Cross-attention lets every frame see every box, but not which box is its own; so each
 frame also gets its own box, projected to a few channels and broadcast over the 4x4 latent,
 as extra input channels; with `contact_maps`, also where the other boxes meet its face
-(`contact_maps.py`), so a sketch can reach the boxes it must hold together with. Networks
-saved before that option load without it."""
+(`contact_maps.py`), so a sketch can reach the boxes it must hold together with.
+
+With `item_frames` the frames are the part's extrusions, one each (`encoding.first_slots`),
+not its N_max slots with their padding copies: a part of one extrusion costs one frame, not
+six (54.5% of the Fusion 360 parts have one, 76.6% at most two). The frame axis then varies
+from batch to batch; the UNet's temporal layers take any number of frames. Networks saved
+before either option load without it."""
 
 from __future__ import annotations
 
@@ -31,7 +36,7 @@ class SketchDenoiser(ModelMixin, ConfigMixin):
     @register_to_config
     def __init__(self, cond_dim: int = 128, own_box_channels: int = 8,
                  block_channels: tuple[int, ...] = (32, 64), head_dim: int = 16, groups: int = 8,
-                 latent_scale: float = 1.0, contact_maps: bool = False):
+                 latent_scale: float = 1.0, contact_maps: bool = False, item_frames: bool = False):
         super().__init__()
         self.box_embed = mlp(BOX_DIMS, cond_dim)
         self.own_box = nn.Linear(BOX_DIMS, own_box_channels)
@@ -43,8 +48,8 @@ class SketchDenoiser(ModelMixin, ConfigMixin):
             attention_head_dim=head_dim, norm_num_groups=groups)
 
     def forward(self, latents: torch.Tensor, boxes: torch.Tensor, timestep: torch.Tensor) -> torch.Tensor:
-        """latents (B, N, 3, 4, 4) noisy, boxes (B, N, 11) = E_c || E_g, timestep (B,) ->
-        predicted noise (B, N, 3, 4, 4)."""
+        """latents (B, F, 3, 4, 4) noisy, boxes (B, F, 11) = E_c || E_g, timestep (B,) ->
+        predicted noise (B, F, 3, 4, 4); F is N_max, or with item_frames the extrusions."""
         b, n = latents.shape[:2]
         own = self.own_box(boxes)[..., None, None].expand(-1, -1, -1, LATENT_SIZE, LATENT_SIZE)
         extra = [face_contacts(boxes, LATENT_SIZE)] if self.config.contact_maps else []

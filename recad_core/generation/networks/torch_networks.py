@@ -13,6 +13,7 @@ from diffusers import AutoencoderKL
 from ... import defaults
 from ...errors import RecadFileError
 from .box_denoiser import BoxDenoiser
+from .box_float64 import float64_copy
 from .sketch_denoiser import SketchDenoiser
 from ..backend import rasters_of
 from .sketch_vae import decode_values, encode_mean
@@ -31,15 +32,18 @@ def _load_part(cls, folder: Path):
 
 
 class TorchNetworks:
-    """The sketch VAE, the box denoiser and the sketch denoiser as torch modules on `device`."""
+    """The sketch VAE, the box denoiser and the sketch denoiser as torch modules on `device`;
+    the box denoiser predicts from its float64 copy (`box_float64`), as its ONNX graph does."""
 
     def __init__(self, vae, box_denoiser, sketch_denoiser, *, device: str = defaults.DEVICE):
         self.vae = vae.to(device).eval()
         self.box_denoiser = box_denoiser.to(device).eval()
+        self.box_float64 = float64_copy(self.box_denoiser)
         self.sketch_denoiser = sketch_denoiser.to(device).eval()
         self.device = device
         self.n_max = int(box_denoiser.config.n_max)
         self.latent_scale = float(sketch_denoiser.config.latent_scale)
+        self.item_frames = bool(getattr(sketch_denoiser.config, "item_frames", False))
         self.guidance_histogram = box_denoiser.config.guidance_histogram or []
 
     @classmethod
@@ -60,7 +64,8 @@ class TorchNetworks:
             return module(*(torch.as_tensor(a).to(self.device) for a in arrays)).cpu().numpy()
 
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return self._run(self.box_denoiser, x, guide, t)
+        return self._run(self.box_float64, np.asarray(x, np.float64), np.asarray(guide, np.float64),
+                         t).astype(np.float32, copy=False)
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
         return self._run(self.sketch_denoiser, x, boxes, t)

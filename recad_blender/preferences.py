@@ -55,6 +55,7 @@ class Settings:
     batch_size: int = CHUNK
     max_candidates: int = defaults.MAX_CANDIDATES
     connect: float = defaults.CONNECT
+    align: float = defaults.ALIGN
 
 
 class RecadPreferences(bpy.types.AddonPreferences):

@@ -124,7 +124,8 @@ def generate(args: argparse.Namespace) -> dict:
                "seed": args.seed, "weights": chosen.weights or f"bundled:{chosen.model}",
                "steps": chosen.steps, "sampler": chosen.sampler, "mode": chosen.mode, "device": chosen.device,
                "allow_pieces": chosen.allow_pieces, "max_candidates": chosen.max_candidates,
-               "connect": chosen.connect, "generate_seconds": round(seconds, 3), "files": files,
+               "connect": chosen.connect, "align": chosen.align, "generate_seconds": round(seconds, 3),
+               "files": files,
                "blend": str(blend), "preview": preview, "results": [r.name for r in outcome.results]}
     write_atomic(out / args.shard.file("summary.json"), json.dumps(summary, indent=2) + "\n")  # last: marks it finished
     print(outcome.describe(f"recad generate -> {out}"))

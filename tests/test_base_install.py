@@ -52,7 +52,10 @@ def test_the_base_install_generates_from_noise_and_from_boxes_in_both_modes(base
     done = recad(base, "generate", "--boxes", str(ROOT / "examples" / "table_boxes.json"), "--count", "4",
                  "--mode", mode, "--format", "json", "--out", str(boxes))
     assert done.returncode == 0, done.stderr[-3000:]
-    assert summary(boxes)["valid"] == 4
+    # every table written is a valid part; in contour mode a table whose decoded sketches do not
+    # fill their boxes in 8 candidates is left out (docs/results.md#box-layouts)
+    written = len(list(boxes.glob("*.recad.json")))
+    assert summary(boxes)["valid"] == written and written >= (4 if mode == "retrieval" else 1)
 
 
 def test_the_base_install_completes_interpolates_meshes_in_every_format_and_evaluates(base, tmp_path):

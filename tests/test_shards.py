@@ -12,10 +12,10 @@ import pytest
 
 from recad_core.cli import main
 
-#: 22 models in 6 batches of 4 (the last of 2); with two candidates, model 2 of seed 0 gets no
-#: part, so a failure and the candidates' records are merged too.
+#: 22 models in 6 batches of 4 (the last of 2); with one candidate each, models 2, 3 and 11 of
+#: seed 0 get no part, so failures and the candidates' records are merged too.
 RUN = ("--model", "procedural", "--count", "22", "--seed", "0", "--steps", "2", "--batch-size", "4",
-       "--max-candidates", "2")
+       "--max-candidates", "1")
 #: What differs between two runs of the same options, and so is the one file no two runs share.
 RUN_FACTS = "run.json"
 
@@ -46,7 +46,7 @@ def single_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     out = tmp_path_factory.mktemp("single")
     assert main(["generate", *RUN, "--out", str(out)]) == 0
     made = files_of(out)
-    assert "2.recad.json" not in made and "3.recad.json" in made  # a failure, and parts beside it
+    assert "2.recad.json" not in made and "4.recad.json" in made  # a failure, and parts beside it
     return made
 
 
@@ -64,7 +64,7 @@ def test_three_shards_in_one_folder_are_the_single_run_file_for_file(capsys, sin
     third = generate(capsys, out, shard="3/3")
     assert (third["shard"], third["batches_sampled"], third["merged_shards"]) == ("3/3", 2, False)
     assert sorted(p.name for p in out.iterdir() if p.name[0].isdigit()) == sorted(
-        f"{i}.{ext}" for i in (8, 9, 10, 11, 20, 21) for ext in ("recad.json", "stl"))  # batches 2 and 5
+        f"{i}.{ext}" for i in (8, 9, 10, 20, 21) for ext in ("recad.json", "stl"))  # batches 2 and 5; 11 fails
     generate(capsys, out, shard="1/3")
     assert not (out / "summary.json").exists()  # shard 2 is not done
     last = generate(capsys, out, shard="2/3")
@@ -91,7 +91,7 @@ def test_shards_run_apart_and_copied_together_are_merged_by_merge_shards(capsys,
     assert "shard 2/3 not finished" in err
     shutil.copytree(apart[2], together, dirs_exist_ok=True)
     assert main(["merge-shards", str(together)]) == 0
-    assert "merged 3 shards: 21 of 22 models valid" in capsys.readouterr().out
+    assert "merged 3 shards: 19 of 22 models valid" in capsys.readouterr().out
     assert (together / "summary.json").read_bytes() == single["summary.json"]
 
 

@@ -25,6 +25,8 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def difference(a, b, atol: float) -> str | None:
     """How part `a` differs from part `b`, or None when they are the same."""
+    if a is None and b is None:
+        return "no part on either backend (out of candidates on both)"
     if a is None or b is None:
         return "no part on one backend"
     if len(a.extrusions) != len(b.extrusions):

@@ -31,6 +31,11 @@ CONNECT = 1.0
 #: held (docs/results.md); 0.1 moved MMD the wrong way.
 ALIGN = 0.05
 
+#: Without --workers, `recad generate` on the CPU samples a run of at least this many models in
+#: one worker process per CPU (recad_core/batch/processes.py; no more than it has batches), and
+#: a smaller one in its own process, where starting the workers would cost more than they save.
+PARALLEL_FROM = 512
+
 # --- the bundled model (recad generate --model, the Blender Model preference; recad_core/bundled.py) ---
 MODEL = "fusion360"
 #: Why MODEL is the default, said in `recad generate --help`, `recad models`, the README and

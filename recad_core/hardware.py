@@ -14,6 +14,15 @@ def hardware() -> dict:
     return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on: its affinity where the platform says, else all."""
+    if hasattr(os, "process_cpu_count"):  # Python 3.13
+        return os.process_cpu_count() or 1
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def device_hardware(device: str) -> dict:
     """`hardware()` plus the device and, on CUDA, the GPU's name (torch is imported only then)."""
     facts = {**hardware(), "device": device}

@@ -106,6 +106,4 @@ def test_without_the_ray_extra_ray_says_which_extra_to_install(capsys, tmp_path:
     err = capsys.readouterr().err
     assert err.strip() == ("recad: error: --ray needs the ray extra (recad_no_such_module not installed): "
                            "pip install 'recad[ray]'")
-    assert main(["generate", *RUN, "--out", str(tmp_path / "out"), "--workers", "2"]) == 2
-    assert capsys.readouterr().err.strip() == "recad: error: --workers needs --ray"
     assert not (tmp_path / "out").exists()

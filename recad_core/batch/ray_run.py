@@ -1,15 +1,8 @@
 """`recad generate --ray`: a run's batches sampled on Ray, by a pool of sampling actors that
 each load the pipeline once (`RayBatches`, the `batches` of `generate.run_generate`).
 
-How the work is split: an actor samples a batch whole, its rounds of candidates included,
-and judges each candidate there, because the judge (the validity check, the one-piece rule,
-the file bytes in the asked format, and for a part in pieces the near-sketch swaps of
-assembly) decides which models the next round draws again: the geometry cannot leave the
-sampling loop without changing the batches, and so the models. What leaves it is what comes
-after: the actor sends back each model and its file's bytes (not the solids), and the
-driver alone writes files and the progress file, as batches come back, with the single
-run's code (`generate._RunState`), so resume and the files are the single run's and an
-index already written is never written again.
+Each actor is a `worker.BatchWorker`: it samples and judges a batch whole and sends back the
+models and their files' bytes, which this process alone writes (see `worker`).
 
 A killed actor is restarted and its batch sampled again (`max_restarts`, `max_task_retries`):
 a batch is a pure function of its options, so the retry gives the same outcomes and comes
@@ -22,15 +15,12 @@ import logging
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
 
 from ..errors import ValidationError
 from ..extras import require
-from ..generation.assembly import Generated
-from ..generation.bundled import installed_folder
-from ..generation.judge import Verdict
-from ..generation.pipeline import Drawn, RecadPipeline
+from ..generation.pipeline import Drawn
 from .generate import Job
+from .worker import BatchWorker, Loader
 
 #: A batch whose worker dies this many times more is a bug, not a lost node: its error is
 #: raised. Actors themselves are restarted without limit (nodes come and go on a long run).
@@ -38,41 +28,6 @@ TASK_RETRIES = 3
 #: The CPUs each sampling actor holds, and so the threads its networks run on: parallel
 #: batches use the cores better than threads inside these small networks do.
 ACTOR_CPUS = 1
-
-
-@dataclass(frozen=True)
-class Loader:
-    """What each sampling actor loads: the bundled model `model` (found in each node's own
-    install), else the pipeline folder `weights` (at this path on every node), on `device`,
-    its networks run by `backend`."""
-
-    model: str | None
-    weights: str | None
-    device: str
-    backend: str
-
-    def __call__(self, threads: int) -> RecadPipeline:
-        folder = self.weights if self.model is None else installed_folder(self.model)
-        return RecadPipeline.from_pretrained(folder, device=self.device, backend=self.backend, threads=threads)
-
-
-def shipped(drawn: Drawn) -> Drawn:
-    """What the driver needs of an outcome: the model, its file's bytes and the counts, without
-    the built solids (manifold3d's objects do not pickle, and the driver has no use for them)."""
-    v, candidate = drawn.verdict, drawn.candidate
-    return replace(drawn, verdict=Verdict(v.model, data=v.data, reason=v.reason, detail=v.detail),
-                   candidate=Generated(candidate.model, candidate.reason))
-
-
-class _Worker:
-    """One sampling actor: the pipeline, loaded once, its networks on `threads` threads."""
-
-    def __init__(self, loader: Loader, threads: int):
-        self.pipeline = loader(threads)
-
-    def sample(self, job: Job, start: int) -> tuple[list[Drawn], dict[str, float]]:
-        drawn, seconds = job.sample(self.pipeline, start)
-        return [shipped(d) for d in drawn], seconds
 
 
 class RayBatches:
@@ -111,7 +66,7 @@ class RayBatches:
             count = workers or int(held.get("GPU", 0) if gpu else held.get("CPU", 0) // ACTOR_CPUS)
             if count < 1:
                 raise ValidationError(f"the Ray cluster has no {'GPU' if gpu else 'CPU'} for a sampling actor")
-            actor = ray.remote(_Worker).options(num_cpus=ACTOR_CPUS, num_gpus=int(gpu), max_restarts=-1,
+            actor = ray.remote(BatchWorker).options(num_cpus=ACTOR_CPUS, num_gpus=int(gpu), max_restarts=-1,
                                                 max_task_retries=TASK_RETRIES)
             actors = [actor.remote(loader, ACTOR_CPUS) for _ in range(count)]
             yield cls(actors)

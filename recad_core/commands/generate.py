@@ -1,5 +1,6 @@
 """`recad generate`: sample models with the learned pipeline into a folder (see
-`batch.generate` for the files, shards, resume and summary, `batch.ray_run` for --ray)."""
+`batch.generate` for the files, shards, resume and summary, `batch.processes` for --workers,
+`batch.ray_run` for --ray)."""
 
 from __future__ import annotations
 
@@ -7,17 +8,18 @@ import argparse
 import sys
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import defaults
 from ..batch.shards import Shard
 from ..errors import RecadError, RecadFileError, ValidationError
 from ..extras import install_hint, require
 from ..geometry.formats import Front
-from ..options import Conditioning, Guidance, parse_guidance, sampling_of
+from ..hardware import usable_cpus
+from ..options import Conditioning, Guidance, Sampling, parse_guidance, sampling_of
 from .shared import (
     CORE_DEFAULTS,
     DefaultsFrom,
-    UsageError,
     add_format_option,
     add_model_options,
     add_sampling_options,
@@ -27,6 +29,9 @@ from .shared import (
     positive_int,
     weights_info,
 )
+
+if TYPE_CHECKING:
+    from ..batch.worker import Loader
 
 
 def _guidance(text: str) -> Guidance:
@@ -82,7 +87,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                         "(auto: the one `ray start` joined here), or without it on a local Ray (needs "
                         f"{install_hint('ray')})")
     p.add_argument("--workers", type=positive_int, metavar="W",
-                   help="--ray: sampling actors, one CPU each (default: one per CPU of the cluster)")
+                   help="processes on this machine that sample the batches, each loading the model once (default: "
+                        f"one per CPU for a run of {defaults.PARALLEL_FROM} models or more on the CPU, else 1: this "
+                        "process); with --ray, sampling actors, one CPU each (default: one per CPU of the cluster)")
     p.set_defaults(run=run)
 
 
@@ -110,28 +117,49 @@ def conditioning_of(args: argparse.Namespace) -> Conditioning:
     return Conditioning(extrusions=args.extrusions)
 
 
-def ray_batches(args: argparse.Namespace) -> AbstractContextManager:
-    """--ray's sampling actors (`ray_run.RayBatches`, while the context lasts), loading the
-    model the options name."""
-    from ..batch.ray_run import Loader, RayBatches
+def loader_of(args: argparse.Namespace) -> "Loader":
+    """What each worker loads: the model the options name."""
+    from ..batch.worker import Loader
 
     weights = None if args.weights is None else str(Path(args.weights).resolve())
-    return RayBatches.start(Loader(model_name(args), weights, args.device, args.backend), address=args.ray or None,
-                            workers=args.workers)
+    return Loader(model_name(args), weights, args.device, args.backend)
+
+
+def workers_of(args: argparse.Namespace, sampling: Sampling) -> int:
+    """The processes a run without --ray samples in: --workers, else, for a run on the CPU of at
+    least defaults.PARALLEL_FROM models, one per CPU (no more than its batches); 1 is this one."""
+    if args.workers is not None:
+        return args.workers
+    if args.device != "cpu" or len(args.shard.indices(args.count, sampling.batch_size)) < defaults.PARALLEL_FROM:
+        return 1
+    return max(1, min(usable_cpus(), len(args.shard.starts(args.count, sampling.batch_size))))
+
+
+def batches_of(args: argparse.Namespace, sampling: Sampling) -> AbstractContextManager:
+    """Who samples the batches, while the context lasts: --ray's actors (`ray_run.RayBatches`),
+    worker processes here (`processes.ProcessBatches`), or this process (None)."""
+    if args.ray is not None:
+        from ..batch.ray_run import RayBatches
+
+        return RayBatches.start(loader_of(args), address=args.ray or None, workers=args.workers)
+    workers = workers_of(args, sampling)
+    if workers == 1:
+        return nullcontext()
+    from ..batch.processes import ProcessBatches
+
+    return ProcessBatches.start(loader_of(args), workers)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..batch.generate import format_summary, run_generate
 
-    if args.workers is not None and args.ray is None:
-        raise UsageError("--workers needs --ray")
     if args.ray is not None:
         require("ray", "--ray")
     out = output_dir(args.out)
     conditioning = conditioning_of(args)
     sampling = sampling_of(args)
-    pipeline = load_pipeline(args)  # here too with --ray: the model and the options are checked before Ray starts
-    with nullcontext() if args.ray is None else ray_batches(args) as batches:
+    pipeline = load_pipeline(args)  # here too with workers: the model and the options are checked before they start
+    with batches_of(args, sampling) as batches:
         summary = run_generate(pipeline, out, count=args.count, seed=args.seed, fmt=args.format, sampling=sampling,
                                conditioning=conditioning, resume=args.resume, progress=True,
                                info=weights_info(args), shard=args.shard, batches=batches)

@@ -332,3 +332,28 @@ def test_extrusion_prism_is_the_prism_build_solid_makes(source):
         prism = extrusion_prism(model.extrusions[0], source)
         assert prism.volume() == build_solid(model, source).volume
         assert prism.num_vert() == build_solid(model, source).manifold.num_vert()
+
+
+def test_a_build_that_goes_on_from_the_first_steps_is_the_build_from_the_start():
+    """What holding a part together relies on when it rebuilds a model with one extrusion swapped."""
+    extrusions = ((box((-1, -1, -1), (1, 1, 0)), full_sketch()),
+                  (box((-0.4, -0.4, 0), (0.4, 0.4, 1)), Sketch.from_profiles(SHAPES["plate with hole"], (1, 1))),
+                  (box((-0.2, -1, -1), (0.2, 1, 1), "x", op="subtract"), corner_sketch(slice(4, 20), slice(2, 30))))
+    model = model_of(*extrusions)
+    whole = build_solid(model)
+    assert whole.valid and len(whole.steps) == 3 and whole.steps[-1] is whole.manifold
+    for k in (1, 2):
+        rest = model.extrusions[k:]
+        again = solid_mod.combine([extrusion_prism(e) for e in rest], [e.box.op for e in rest], prefix=whole.steps[:k])
+        a, b = whole.manifold.to_mesh(), again.manifold.to_mesh()
+        assert np.array_equal(a.vert_properties, b.vert_properties) and np.array_equal(a.tri_verts, b.tri_verts)
+        assert again.steps[:k] == whole.steps[:k]
+
+
+def test_a_build_that_fails_says_where_counting_the_steps_it_went_on_from():
+    model = model_of((box(), full_sketch()), (box(op="subtract"), full_sketch()))
+    first = build_solid(model_of((box(), full_sketch())))
+    failed = solid_mod.combine([extrusion_prism(model.extrusions[1])], [model.extrusions[1].box.op],
+                               prefix=first.steps)
+    assert (failed.reason, failed.detail) == ("empty solid", "after extrusion 1 (subtract)")
+    assert failed.steps == ()

@@ -101,11 +101,13 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
     (`solid.build_solid`'s)."""
     prisms: dict[int, tuple[Extrusion, Manifold]] = {}  # by id, holding the extrusion so the id stays its own
 
-    def built(extrusions: tuple[Extrusion, ...]) -> tuple[Solid, int | None]:
-        for e in extrusions:
+    def built(extrusions: tuple[Extrusion, ...], prefix: tuple[Manifold, ...] = ()) -> tuple[Solid, int | None]:
+        """The solid of `extrusions`, going on from the solids after the first ones (`combine`)."""
+        rest = extrusions[len(prefix):]
+        for e in rest:
             if id(e) not in prisms:
                 prisms[id(e)] = (e, extrusion_prism(e))
-        solid = combine((prisms[id(e)][1] for e in extrusions), [e.box.op for e in extrusions])
+        solid = combine((prisms[id(e)][1] for e in rest), [e.box.op for e in rest], prefix=prefix)
         return solid, (piece_count(solid.manifold) if solid.valid else None)
 
     solid, count = built(model.extrusions)
@@ -114,7 +116,7 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
             break
         for other in alternatives(i):
             swapped = model.with_extrusion(i, other)
-            trial_solid, fewer = built(swapped.extrusions)
+            trial_solid, fewer = built(swapped.extrusions, solid.steps[:i])
             if fewer is None or fewer >= count:
                 continue
             if check_part(swapped, solid=trial_solid).valid:

@@ -139,11 +139,14 @@ def extrusion_prism(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> Man
 @dataclass(frozen=True, eq=False)
 class Solid:
     """A built model: the manifold when valid, else the reason it is not (a short category
-    for counting, e.g. "empty solid") and a detail saying where."""
+    for counting, e.g. "empty solid") and a detail saying where; `steps` are the solids after
+    each extrusion of a valid build (the last is `manifold`), which a rebuild with a later
+    extrusion changed starts from (`combine`)."""
 
     manifold: Manifold | None
     reason: str | None = None
     detail: str = ""
+    steps: tuple[Manifold, ...] = ()
 
     @property
     def valid(self) -> bool:
@@ -172,13 +175,17 @@ def build_solid(model: CADModel, source: LoopSource = LoopSource.AUTO) -> Solid:
     return combine((extrusion_prism(ext, source) for ext in model.extrusions), [ext.box.op for ext in model.extrusions])
 
 
-def combine(prisms: Iterable[Manifold], ops: Sequence[Op]) -> Solid:
+def combine(prisms: Iterable[Manifold], ops: Sequence[Op], *, prefix: Sequence[Manifold] = ()) -> Solid:
     """The extrusions' prisms (`extrusion_prism`, taken one at a time) combined by their ops in
-    order, as `build_solid` does; for callers that rebuild a model with one extrusion changed."""
-    result: Manifold | None = None
-    for i, (prism, op) in enumerate(zip(prisms, ops)):
+    order, as `build_solid` does. A caller that rebuilds a model with one extrusion changed
+    passes the steps before it (`Solid.steps[:k]` of the model's build) and the prisms and ops
+    from extrusion k on: the Booleans are evaluated one step at a time, so going on from
+    those steps gives the very solid a build from the start gives, without the first k."""
+    steps = list(prefix)
+    for i, (prism, op) in enumerate(zip(prisms, ops), start=len(steps)):
         if prism.is_empty():
             return Solid(None, "empty sketch", f"extrusion {i}")
+        result = steps[-1] if steps else None
         if op is Op.UNION:
             result = prism if result is None else result + prism
         else:
@@ -186,4 +193,5 @@ def combine(prisms: Iterable[Manifold], ops: Sequence[Op]) -> Solid:
         reason = _problem(result)
         if reason:
             return Solid(None, reason, f"after extrusion {i} ({op.value})")
-    return Solid(result)
+        steps.append(result)
+    return Solid(steps[-1], steps=tuple(steps))

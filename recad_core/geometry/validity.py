@@ -54,6 +54,12 @@ def _where(mesh: trimesh.Trimesh, edges: np.ndarray) -> str:
     return "near (" + ", ".join(f"{c:.4g}" for c in point) + ")"
 
 
+def _edge_keys(edges: np.ndarray, vertices: int) -> np.ndarray:
+    """One int64 per (a, b) vertex pair, equal exactly when the pairs are (a sort of numbers is
+    several times as fast as numpy's unique over rows)."""
+    return edges[:, 0].astype(np.int64) * vertices + edges[:, 1]
+
+
 def manifold_problem(mesh: trimesh.Trimesh) -> tuple[str, str] | None:
     """None when every edge of the welded mesh has exactly two faces of opposite
     orientation, else (reason, detail)."""
@@ -61,8 +67,8 @@ def manifold_problem(mesh: trimesh.Trimesh) -> tuple[str, str] | None:
         return "export has no triangles", ""
     directed = mesh.edges  # (3F, 2) half-edges, face by face
     undirected = np.sort(directed, axis=1)
-    _, inverse, counts = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
+    _, inverse, counts = np.unique(_edge_keys(undirected, len(mesh.vertices)), return_inverse=True,
+                                   return_counts=True)
     bad = counts[inverse] != 2
     if bad.any():
         faces_per_edge = sorted({int(c) for c in counts if c != 2})
@@ -70,8 +76,9 @@ def manifold_problem(mesh: trimesh.Trimesh) -> tuple[str, str] | None:
         return ("non-manifold edges",
                 f"{n} edges with {'/'.join(map(str, faces_per_edge))} faces, first {_where(mesh, undirected[bad])}")
     # two faces per edge: they are consistently wound when the half-edges run opposite ways
-    _, inverse, counts = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
-    repeated = counts[inverse.reshape(-1)] != 1
+    _, inverse, counts = np.unique(_edge_keys(directed, len(mesh.vertices)), return_inverse=True,
+                                   return_counts=True)
+    repeated = counts[inverse] != 1
     if repeated.any():
         n = int(np.count_nonzero(counts != 1))
         return "inconsistent winding", f"{n} edges, first {_where(mesh, directed[repeated])}"

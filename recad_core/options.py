@@ -93,7 +93,8 @@ class Sampling:
     `max_candidates` per model. `connect` (0 to 1) is how far each box sampling step pulls
     union boxes that do not touch towards each other (`connect.pull_together`); above 0, a
     part in pieces also takes other near sketches that join it (`connect.hold_together`;
-    in contour mode, the decoded rasters of near training latents). `align` (0 to 1) is how far
+    in contour mode, the decoded rasters of near training latents), and with `allow_pieces`
+    leaves out the sampled extrusions that keep it in pieces. `align` (0 to 1) is how far
     a sampled box's centre may be from a larger box's axis to be moved onto it
     (`align.align_axes`; 0: never)."""
 

@@ -138,3 +138,53 @@ def test_a_swap_is_kept_only_when_the_part_passes_the_validity_check(monkeypatch
     monkeypatch.setattr(connect, "check_part", check)
     joined, solid = hold_together(part, lambda i: [full, wide] if i == 0 else [])
     assert seen == [full, wide] and joined.extrusions[0] is wide and piece_count(solid.manifold) == 1
+
+
+# A plate, and a cut through its middle that leaves it in two halves.
+PLATE, SEVERING_CUT = box(), box(lo=(-0.2, -1, -1), hi=(0.2, 1, 1), op="subtract")
+
+
+def test_a_part_still_in_pieces_leaves_out_an_optional_extrusion_that_severs_it():
+    part = model_of((PLATE, full_sketch()), (SEVERING_CUT, full_sketch()))
+    assert piece_count(build_solid(part).manifold) == 2
+    kept, solid = hold_together(part, lambda i: [])
+    assert kept is part  # not optional: left as it is
+    whole, solid = hold_together(part, lambda i: [], optional=[1])
+    assert whole.extrusions == part.extrusions[:1] and piece_count(solid.manifold) == 1
+    assert solid.volume == build_solid(whole).volume
+
+
+def test_a_near_sketch_that_joins_the_part_comes_before_leaving_anything_out():
+    part = model_of((LEFT, left_part(0.5)), (RIGHT, full_sketch()))
+    joined, _ = hold_together(part, lambda i: [Extrusion(LEFT, full_sketch())] if i == 0 else [], optional=[0, 1])
+    assert len(joined.extrusions) == 2 and np.array_equal(joined.extrusions[0].sketch.raster, full_raster())
+
+
+def test_leaving_out_keeps_a_union_first_and_only_what_leaves_fewer_pieces():
+    far = box(lo=(0.5, -1, -1), hi=(1, 1, 1))
+    part = model_of((box(hi=(-0.5, 1, 1)), full_sketch()), (far, full_sketch()),
+                    (box(lo=(-0.2, -1, -1), hi=(0.2, 1, 1), op="subtract"), full_sketch()))
+    # the cut touches nothing; leaving the second union out leaves one piece
+    whole, solid = hold_together(part, lambda i: [], optional=[1, 2])
+    assert whole.extrusions == (part.extrusions[0], part.extrusions[2]) and piece_count(solid.manifold) == 1
+    cut_first = model_of((PLATE, full_sketch()), (SEVERING_CUT, full_sketch()))
+    kept, _ = hold_together(cut_first, lambda i: [], optional=[0])  # without the plate it would start with a cut
+    assert kept is cut_first
+
+
+def test_with_pieces_allowed_a_part_in_pieces_leaves_out_what_keeps_it_so_and_with_the_rule_it_is_drawn_again():
+    """On the bundled default model (ONNX Runtime): 128 parts from noise, first candidates."""
+    from recad_core.generation.judge import Judge
+    from recad_core.generation.pipeline import RecadPipeline
+    from recad_core.options import Conditioning, Sampling
+
+    pipeline = RecadPipeline.from_pretrained()
+    for allow in (True, False):
+        sampling = Sampling(allow_pieces=allow, max_candidates=1)
+        drawn = pipeline.generate(count=128, seed=4, sampling=sampling, judge=Judge.of(sampling, Conditioning()))
+        left = [d for d in drawn if d.candidate.model is not None and "left_out" in d.candidate.model.provenance]
+        if allow:
+            assert left, "no part left an extrusion out"
+            assert all(d.verdict.accepted and piece_count(d.verdict.checked.solid.manifold) == 1 for d in left)
+        else:
+            assert not left

@@ -159,7 +159,8 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
                                      "contours", choices=[m.value for m in Mode])
     option("--batch-size", defaults.BATCH_SIZE, "models per batch", type=positive_int, metavar="B")
     option("--allow-pieces", defaults.ALLOW_PIECES, "keep parts that fall into several pieces (by default such a "
-           "candidate is dropped and another drawn, except for a box layout of separate groups)",
+           "candidate is dropped and another drawn, except for a box layout of separate groups); a part "
+           "still in pieces first leaves out the sampled extrusions that keep it so",
            action="store_true")
     option("--max-candidates", defaults.MAX_CANDIDATES, "candidates drawn per model before it counts as invalid",
            type=positive_int, metavar="K")

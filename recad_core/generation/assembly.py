@@ -86,11 +86,13 @@ def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given
 
 def assemble(sampled: SampledSet, *, near: NearSketches, boxes: Sequence[ExtrusionBox] = (),
              kept: Sequence[Extrusion] = (), normalization: Normalization | None = None,
-             provenance: dict) -> Generated:
+             provenance: dict, leave_out: bool = False) -> Generated:
     """The part of one sampled set. Given `boxes` (a layout: only their sketches were sampled)
     or `kept` extrusions (a completion) come first, in their order; the new items follow,
-    unions first, each the first slot of its group with a usable box and sketch. The part is
-    named by `provenance["index"]`."""
+    unions first, each the first slot of its group with a usable box and sketch. With
+    `leave_out`, a part still in pieces leaves out new items that keep it so
+    (`hold_together`'s `optional`): for a run that keeps parts in pieces, where the part is
+    not drawn again. The part is named by `provenance["index"]`."""
     if boxes and kept:
         raise ValueError("a set is conditioned on given boxes or on kept extrusions, not both")
     n_given = len(boxes) or len(kept)
@@ -128,8 +130,11 @@ def assemble(sampled: SampledSet, *, near: NearSketches, boxes: Sequence[Extrusi
     model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, str(provenance["index"]))
     if not any(sampled.choices):
         return Generated(model)
-    held, solid = hold_together(model, alternatives)
-    swapped = [e for e, (own, now) in enumerate(zip(model.extrusions, held.extrusions)) if own is not now]
-    if swapped:  # the extrusions that took a near sketch in place of their latent's own
-        held = replace(held, provenance={**provenance, "near_sketches": swapped})
+    held, solid = hold_together(model, alternatives, optional=range(n_given, len(extrusions)) if leave_out else ())
+    sampled_ones = {id(e) for e in model.extrusions}
+    swapped = [e for e, now in enumerate(held.extrusions) if id(now) not in sampled_ones]
+    left_out = len(model.extrusions) - len(held.extrusions)
+    changes = {**({"near_sketches": swapped} if swapped else {}), **({"left_out": left_out} if left_out else {})}
+    if changes:  # the extrusions that took a near sketch in place of their latent's own; how many were left out
+        held = replace(held, provenance={**provenance, **changes})
     return Generated(held, solid=solid)

@@ -18,12 +18,15 @@ next one (a ring on a plate, a boss beside a rib). The retrieval decoder gives e
 latent its nearest training sketch; `hold_together` looks, for a part that is in pieces, at
 each extrusion's next-nearest sketches (`SKETCH_CHOICES` in all), one extrusion at a time
 in the part's order, and keeps a swap that leaves the solid in fewer pieces and a valid
-part. A part that is one piece with its nearest sketches keeps them.
+part. A part that is one piece with its nearest sketches keeps them. In a run that keeps
+parts in pieces (`--allow-pieces`), a part still in pieces then leaves out the sampled
+extrusions that keep it so (a cut that severs it, a boss that does not meet it); with the
+one-piece rule it is drawn again instead, which measured closer to the validation parts.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from manifold3d import Manifold
@@ -31,7 +34,7 @@ from manifold3d import Manifold
 from ..geometry.pieces import gaps_between, piece_count, touch_groups, touching
 from ..geometry.solid import Solid, combine, extrusion_prism
 from ..geometry.validity import check_part
-from ..part.model import CADModel, Extrusion
+from ..part.model import CADModel, Extrusion, starts_with_union
 
 #: The overlap (normalized units, the model spans 2) that a joined gap is pulled to: enough
 #: for the boxes to share a face area after the solid builder's snapping.
@@ -93,12 +96,15 @@ def pull_together(x0: np.ndarray, unions: np.ndarray, movable: np.ndarray, *, st
     return (x0 - strength * grad * movable[..., None]).astype(x0.dtype)
 
 
-def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]]) -> tuple[CADModel, Solid]:
+def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]], *,
+                  optional: Sequence[int] = ()) -> tuple[CADModel, Solid]:
     """`model` with extrusion i swapped for one of `alternatives(i)`, for each i in order,
     wherever the swap leaves its solid in fewer pieces and a valid part (`validity.check_part`:
     solids that touch along an edge only count as one piece but are not), until it is one
-    piece (a model that is one piece or does not build is left as it is), and its solid
-    (`solid.build_solid`'s)."""
+    piece; still in pieces, it leaves out the extrusions `optional` names, last first,
+    wherever that leaves it in fewer pieces and a valid part starting with a union (a cut that
+    severs it, a boss that does not meet it). A model that is one piece or does not build is
+    left as it is. Returns the model and its solid (`solid.build_solid`'s)."""
     prisms: dict[int, tuple[Extrusion, Manifold]] = {}  # by id, holding the extrusion so the id stays its own
 
     def built(extrusions: tuple[Extrusion, ...], prefix: tuple[Manifold, ...] = ()) -> tuple[Solid, int | None]:
@@ -123,4 +129,13 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
                 model, solid, count = swapped, trial_solid, fewer
                 if count == 1:
                     break
+    for i in sorted(optional, reverse=True):
+        if count is None or count <= 1:
+            break
+        if not starts_with_union([e.box.op for k, e in enumerate(model.extrusions) if k != i]):
+            continue
+        fewer_model = model.without_extrusion(i)
+        trial_solid, fewer = built(fewer_model.extrusions, solid.steps[:i])
+        if fewer is not None and fewer < count and check_part(fewer_model, solid=trial_solid).valid:
+            model, solid, count = fewer_model, trial_solid, fewer
     return model, solid

@@ -456,7 +456,8 @@ class RecadPipeline:
 
         out = [assemble(SampledSet(coords[b], guide[b], sources[b], sketches[rows[b]], choices[rows[b]]),
                         near=near, boxes=boxes or (), kept=fixed, normalization=conditioning.normalization,
-                        provenance={"source": SOURCE, "seed": seed, "index": i, "candidate": candidate})
+                        provenance={"source": SOURCE, "seed": seed, "index": i, "candidate": candidate},
+                        leave_out=sampling.allow_pieces)
                for b, i in enumerate(indices)]
         self._lap("decode", clock)
         return out

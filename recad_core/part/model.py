@@ -97,6 +97,11 @@ class CADModel:
         i = self._existing(index)
         return replace(self, extrusions=(*self.extrusions[:i], extrusion, *self.extrusions[i + 1:]))
 
+    def without_extrusion(self, index: int) -> "CADModel":
+        """The model with extrusion `index` left out (a model keeps at least one)."""
+        i = self._existing(index)
+        return replace(self, extrusions=(*self.extrusions[:i], *self.extrusions[i + 1:]))
+
     def with_sketch(self, index: int, sketch: Sketch) -> "CADModel":
         """The model with extrusion `index` drawn from `sketch` on the same box (a sketch edit,
         an interpolation frame)."""

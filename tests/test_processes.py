@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_shards import RUN, files_of, single_run
+from test_shards import RUN, files_of, run_facts, single_run
 
 from recad_core import defaults
 from recad_core.batch import processes
@@ -31,10 +31,6 @@ def single(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     return single_run(tmp_path_factory)
 
 
-def facts(out: Path) -> dict:
-    return json.loads((out / "run.json").read_text())
-
-
 def test_two_worker_processes_make_the_single_runs_files(single, tmp_path: Path) -> None:
     """In a process of its own, as a user runs it."""
     out = tmp_path / "two"
@@ -42,7 +38,7 @@ def test_two_worker_processes_make_the_single_runs_files(single, tmp_path: Path)
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert files_of(out) == single
-    assert facts(out)["batches_sampled"] == 6
+    assert run_facts(out)["batches_sampled"] == 6
 
 
 def test_a_worker_that_dies_stops_the_run_and_resume_makes_the_rest(capsys, single, tmp_path: Path,
@@ -67,7 +63,7 @@ def test_a_worker_that_dies_stops_the_run_and_resume_makes_the_rest(capsys, sing
     monkeypatch.setattr(ProcessBatches, "__call__", sample)
     assert main(["generate", *RUN, "--out", str(out), *TWO, "--resume"]) == 0, capsys.readouterr().err
     assert files_of(out) == single
-    assert facts(out)["skipped"] == len(written)
+    assert run_facts(out)["skipped"] == len(written)
 
 
 def workers(*argv: str) -> int:

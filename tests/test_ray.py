@@ -12,7 +12,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from test_shards import RUN, files_of, single_run
+from test_shards import RUN, files_of, run_facts, single_run
 
 from recad_core import extras
 from recad_core.batch import generate as batch_generate
@@ -38,10 +38,6 @@ def single(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     return single_run(tmp_path_factory)
 
 
-def facts(out: Path) -> dict:
-    return json.loads((out / "run.json").read_text())
-
-
 def test_the_command_starts_a_local_ray_and_makes_the_single_runs_files(single, tmp_path: Path) -> None:
     """In a process of its own, as a user runs it."""
     pytest.importorskip("ray", reason="needs the ray extra (pip install 'recad[ray]')")
@@ -50,7 +46,7 @@ def test_the_command_starts_a_local_ray_and_makes_the_single_runs_files(single, 
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert files_of(out) == single
-    assert facts(out)["batches_sampled"] == 6
+    assert run_facts(out)["batches_sampled"] == 6
 
 
 def test_a_worker_killed_mid_run_loses_nothing_and_duplicates_nothing(capsys, local_ray, single,
@@ -74,7 +70,7 @@ def test_a_worker_killed_mid_run_loses_nothing_and_duplicates_nothing(capsys, lo
     out = tmp_path / "killed"
     assert main(["generate", *RUN, "--out", str(out), *ON_RAY]) == 0, capsys.readouterr().err
     assert files_of(out) == single
-    assert written == Counter(range(22)) and facts(out)["batches_sampled"] == 6
+    assert written == Counter(range(22)) and run_facts(out)["batches_sampled"] == 6
 
 
 def test_a_run_stopped_mid_way_and_resumed_redoes_only_what_is_missing(capsys, local_ray, single,
@@ -97,7 +93,7 @@ def test_a_run_stopped_mid_way_and_resumed_redoes_only_what_is_missing(capsys, l
     monkeypatch.setattr(RayBatches, "__call__", sample)
     assert main(["generate", *RUN, "--out", str(out), *ON_RAY, "--resume"]) == 0, capsys.readouterr().err
     assert files_of(out) == single
-    assert (facts(out)["skipped"], facts(out)["batches_sampled"]) == (8, 4)
+    assert (run_facts(out)["skipped"], run_facts(out)["batches_sampled"]) == (8, 4)
 
 
 def test_without_the_ray_extra_ray_says_which_extra_to_install(capsys, tmp_path: Path, monkeypatch) -> None:

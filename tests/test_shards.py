@@ -36,6 +36,11 @@ def files_of(out: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.name != RUN_FACTS}
 
 
+def run_facts(out: Path) -> dict:
+    """What a whole run in `out` records in its run.json."""
+    return json.loads((out / RUN_FACTS).read_text())
+
+
 def assert_usage_error(rc: int, err: str) -> None:
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1 and lines[0].startswith("recad: error: "), err

@@ -8,12 +8,10 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from test_shards import RUN, files_of, run_facts, single_run
+from test_shards import RUN, files_of, generate_in_own_process, run_facts, single_run
 
 from recad_core import defaults
 from recad_core.batch import processes
@@ -22,7 +20,6 @@ from recad_core.cli import build_parser, main
 from recad_core.commands.generate import workers_of
 from recad_core.options import sampling_of
 
-ROOT = Path(__file__).resolve().parents[1]
 TWO = ("--workers", "2")
 
 
@@ -34,9 +31,7 @@ def single(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
 def test_two_worker_processes_make_the_single_runs_files(single, tmp_path: Path) -> None:
     """In a process of its own, as a user runs it."""
     out = tmp_path / "two"
-    done = subprocess.run([sys.executable, "-m", "recad_core", "generate", *RUN, "--out", str(out), *TWO],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
+    generate_in_own_process(out, *TWO)
     assert files_of(out) == single
     assert run_facts(out)["batches_sampled"] == 6
 

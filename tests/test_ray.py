@@ -6,20 +6,17 @@ redoes only what is missing. Without the ray extra, --ray names it."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from collections import Counter
 from pathlib import Path
 
 import pytest
-from test_shards import RUN, files_of, run_facts, single_run
+from test_shards import RUN, files_of, generate_in_own_process, run_facts, single_run
 
 from recad_core import extras
 from recad_core.batch import generate as batch_generate
 from recad_core.batch.ray_run import RayBatches
 from recad_core.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
 #: Two actors, on this module's Ray (`local_ray`) or on the one the command starts.
 ON_RAY = ("--ray", "--workers", "2")
 
@@ -42,9 +39,7 @@ def test_the_command_starts_a_local_ray_and_makes_the_single_runs_files(single, 
     """In a process of its own, as a user runs it."""
     pytest.importorskip("ray", reason="needs the ray extra (pip install 'recad[ray]')")
     out = tmp_path / "ray"
-    done = subprocess.run([sys.executable, "-m", "recad_core", "generate", *RUN, "--out", str(out), *ON_RAY],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
+    generate_in_own_process(out, *ON_RAY)
     assert files_of(out) == single
     assert run_facts(out)["batches_sampled"] == 6
 

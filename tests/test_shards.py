@@ -41,6 +41,16 @@ def run_facts(out: Path) -> dict:
     return json.loads((out / RUN_FACTS).read_text())
 
 
+def generate_in_own_process(out: Path, *extra: str) -> None:
+    """`python -m recad_core generate` on RUN into `out`, in a process of its own, as a user runs it."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "recad_core", "generate", *RUN, "--out", str(out), *extra],
+                          cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
 def assert_usage_error(rc: int, err: str) -> None:
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1 and lines[0].startswith("recad: error: "), err

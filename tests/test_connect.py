@@ -140,6 +140,39 @@ def test_a_swap_is_kept_only_when_the_part_passes_the_validity_check(monkeypatch
     assert seen == [full, wide] and joined.extrusions[0] is wide and piece_count(solid.manifold) == 1
 
 
+def test_trials_the_bound_shows_cannot_join_are_not_built_and_the_part_is_the_same(monkeypatch):
+    """A table top with holes where its legs stand, offered tops with and without them."""
+    import recad_core.generation.connect as connect
+    from helpers import circle_loop, rect_loop
+    from recad_core.part.curves import Profile
+
+    holes = tuple(circle_loop(x, y, 0.08) for x in (0.1, 0.9) for y in (0.1, 0.9))
+    holed = Sketch.from_profiles([Profile(rect_loop(0, 0, 1, 1), holes)], (1.0, 1.0))
+    top, legs = box(lo=(-1, -1, 0.8)), [box(lo=(x, y, -1), hi=(x + 0.1, y + 0.1, 0.85))
+                                         for x in (-0.85, 0.75) for y in (-0.85, 0.75)]
+    part = model_of((top, holed), *((leg, full_sketch()) for leg in legs))
+    offered = {0: [Extrusion(top, holed), Extrusion(top, left_part(0.5)), Extrusion(top, full_sketch())],
+               **{i: [Extrusion(legs[i - 1], left_part(0.3))] for i in range(1, 5)}}
+    builds = []
+
+    def counted(*args, **kw):
+        builds.append(args)
+        return combine(*args, **kw)
+
+    combine = connect.combine
+    monkeypatch.setattr(connect, "combine", counted)
+    joined, solid = hold_together(part, lambda i: offered.get(i, []))
+    with_bound = len(builds)
+    monkeypatch.setattr(connect.UnionBound, "at_least", lambda self, extrusions: 0)
+    builds.clear()
+    unbounded, _ = hold_together(part, lambda i: offered.get(i, []))
+    assert piece_count(solid.manifold) == 1 and joined.extrusions[0] is offered[0][2]
+    assert unbounded.extrusions[0] is offered[0][2] and unbounded.extrusions[1:] == joined.extrusions[1:]
+    # built: the part, the half top (the two legs under it join), the full top; the holed top
+    # was shown to leave the legs apart
+    assert with_bound == 3 < len(builds) == 4
+
+
 # A plate, and a cut through its middle that leaves it in two halves.
 PLATE, SEVERING_CUT = box(), box(lo=(-0.2, -1, -1), hi=(0.2, 1, 1), op="subtract")
 

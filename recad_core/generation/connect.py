@@ -22,6 +22,8 @@ part. A part that is one piece with its nearest sketches keeps them. In a run th
 parts in pieces (`--allow-pieces`), a part still in pieces then leaves out the sampled
 extrusions that keep it so (a cut that severs it, a boss that does not meet it); with the
 one-piece rule it is drawn again instead, which measured closer to the validation parts.
+A trial on a part of unions only is not built where its prisms certainly stay apart
+(`geometry/apart.py`), which leaves the same parts.
 """
 
 from __future__ import annotations
@@ -29,11 +31,13 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from manifold3d import Manifold
+from manifold3d import CrossSection, Manifold
 
 from ..geometry.pieces import gaps_between, piece_count, touch_groups, touching
-from ..geometry.solid import Solid, combine, extrusion_prism
+from ..geometry.apart import UnionBound
+from ..geometry.solid import Solid, combine, extrusion_face, face_prism
 from ..geometry.validity import check_part
+from ..part.boxes import Op
 from ..part.model import CADModel, Extrusion, starts_with_union
 
 #: The overlap (normalized units, the model spans 2) that a joined gap is pulled to: enough
@@ -105,16 +109,29 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
     wherever that leaves it in fewer pieces and a valid part starting with a union (a cut that
     severs it, a boss that does not meet it). A model that is one piece or does not build is
     left as it is. Returns the model and its solid (`solid.build_solid`'s)."""
-    prisms: dict[int, tuple[Extrusion, Manifold]] = {}  # by id, holding the extrusion so the id stays its own
+    faces: dict[int, tuple[Extrusion, CrossSection]] = {}  # by id, holding the extrusion so the id stays its own
+    prisms: dict[int, Manifold] = {}
+
+    def face(e: Extrusion) -> CrossSection:
+        if id(e) not in faces:
+            faces[id(e)] = (e, extrusion_face(e))
+        return faces[id(e)][1]
 
     def built(extrusions: tuple[Extrusion, ...], prefix: tuple[Manifold, ...] = ()) -> tuple[Solid, int | None]:
         """The solid of `extrusions`, going on from the solids after the first ones (`combine`)."""
         rest = extrusions[len(prefix):]
         for e in rest:
             if id(e) not in prisms:
-                prisms[id(e)] = (e, extrusion_prism(e))
-        solid = combine((prisms[id(e)][1] for e in rest), [e.box.op for e in rest], prefix=prefix)
+                prisms[id(e)] = face_prism(e.box, face(e))
+        solid = combine((prisms[id(e)] for e in rest), [e.box.op for e in rest], prefix=prefix)
         return solid, (piece_count(solid.manifold) if solid.valid else None)
+
+    bound = UnionBound(face)
+
+    def cannot_join(extrusions: tuple[Extrusion, ...], count: int) -> bool:
+        """Whether `extrusions` are all unions and certainly leave no fewer than `count`
+        pieces (`apart`), so a trial need not build them."""
+        return all(e.box.op is Op.UNION for e in extrusions) and bound.at_least(extrusions) >= count
 
     solid, count = built(model.extrusions)
     for i in range(len(model.extrusions)):
@@ -122,6 +139,8 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
             break
         for other in alternatives(i):
             swapped = model.with_extrusion(i, other)
+            if cannot_join(swapped.extrusions, count):
+                continue
             trial_solid, fewer = built(swapped.extrusions, solid.steps[:i])
             if fewer is None or fewer >= count:
                 continue
@@ -135,6 +154,8 @@ def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]
         if not starts_with_union([e.box.op for k, e in enumerate(model.extrusions) if k != i]):
             continue
         fewer_model = model.without_extrusion(i)
+        if cannot_join(fewer_model.extrusions, count):
+            continue
         trial_solid, fewer = built(fewer_model.extrusions, solid.steps[:i])
         if fewer is not None and fewer < count and check_part(fewer_model, solid=trial_solid).valid:
             model, solid, count = fewer_model, trial_solid, fewer

@@ -12,7 +12,7 @@ boxes sharing a face is one box). Planes that a CAD model means to share but tha
 instead, and so are outlines of one sketch that meet along a seam sampled twice. Such a
 part is a manifold to manifold3d, but once its mesh is exported (float32 in STL) and
 coincident vertices are welded, the sheets fall onto each other and leave edges with four
-or more faces. So, in `extrusion_solid`:
+or more faces. So, in `face_section` and `face_prism`:
 
 - every prism vertex is snapped to a grid of GRID normalized units: coordinates that agree
   to within the grid become identical, and manifold3d's perturbation merges them;
@@ -32,6 +32,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from weakref import WeakKeyDictionary
 
 import numpy as np
 from manifold3d import CrossSection, FillRule, JoinType, Manifold, OpType
@@ -77,12 +78,22 @@ def _from_profiles(sketch: Sketch, source: LoopSource) -> bool:
     return bool(sketch.profiles) and source is LoopSource.AUTO
 
 
+#: Each sketch's unit section by loop source, made once: holding a part together looks at the
+#: same retrieved sketches for many candidates. Sketches are immutable and compared by identity.
+_UNIT_SECTIONS: WeakKeyDictionary[Sketch, dict[LoopSource, CrossSection]] = WeakKeyDictionary()
+
+
 def unit_cross_section(sketch: Sketch, source: LoopSource = LoopSource.AUTO) -> CrossSection:
     """The sketch's material in unit-square coordinates of its box face."""
-    if _from_profiles(sketch, LoopSource(source)):
-        regions = [CrossSection(polys, FillRule.EvenOdd) for polys in sketch.unit_polygons()]
-        return CrossSection.batch_boolean(regions, OpType.Add)
-    return extract_cross_section(sketch.finest_raster)
+    source = LoopSource(source)
+    made = _UNIT_SECTIONS.setdefault(sketch, {})
+    if source not in made:
+        if _from_profiles(sketch, source):
+            regions = [CrossSection(polys, FillRule.EvenOdd) for polys in sketch.unit_polygons()]
+            made[source] = CrossSection.batch_boolean(regions, OpType.Add)
+        else:
+            made[source] = extract_cross_section(sketch.finest_raster)
+    return made[source]
 
 
 def snap(points: np.ndarray) -> np.ndarray:
@@ -111,8 +122,8 @@ def face_section(box: ExtrusionBox, section: CrossSection, *, raster: bool = Fal
     return join_pinches(snapped, RASTER_NECK) if raster else snapped
 
 
-def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> Manifold:
-    """Prism of a unit-square section on the box face (`face_section`), over the box's
+def face_prism(box: ExtrusionBox, face: CrossSection) -> Manifold:
+    """Prism of a section on the box face (`face_section`'s, in world u, v), over the box's
     height, with its vertices on the GRID and TOLERANCE as its tolerance, so extrusions that
     share a face or a plane share it exactly (no sliver gap that would leave them as two
     sheets)."""
@@ -124,16 +135,25 @@ def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = 
         out[:, 2] = h0 * (1.0 - p[:, 2]) + h1 * p[:, 2]
         return snap(out)
 
-    prism = Manifold.extrude(face_section(box, section, raster=raster), 1.0).warp_batch(lift)
+    prism = Manifold.extrude(face, 1.0).warp_batch(lift)
     prism = prism.transform(np.hstack([frame_matrix(box.direction), np.zeros((3, 1))]))
     return prism.set_tolerance(TOLERANCE)
 
 
+def extrusion_solid(box: ExtrusionBox, section: CrossSection, *, raster: bool = False) -> Manifold:
+    """Prism of a unit-square section on the box face (`face_section`, `face_prism`)."""
+    return face_prism(box, face_section(box, section, raster=raster))
+
+
+def extrusion_face(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> CrossSection:
+    """One extrusion's material on its box face (world u, v), as its prism has it."""
+    source = LoopSource(source)
+    return face_section(ext.box, unit_cross_section(ext.sketch, source), raster=not _from_profiles(ext.sketch, source))
+
+
 def extrusion_prism(ext: Extrusion, source: LoopSource = LoopSource.AUTO) -> Manifold:
     """One extrusion's prism, as `build_solid` makes it (empty when its sketch is)."""
-    source = LoopSource(source)
-    section = unit_cross_section(ext.sketch, source)
-    return extrusion_solid(ext.box, section, raster=not _from_profiles(ext.sketch, source))
+    return face_prism(ext.box, extrusion_face(ext, source))
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,7 +27,7 @@ def finite_floats(value, count: int) -> tuple[float, ...] | None:
     if isinstance(value, (str, bytes, dict)):
         return None
     try:
-        numbers = tuple(finite_float(x) for x in value)
+        numbers = tuple(map(finite_float, value))
     except TypeError:  # not iterable
         return None
     return numbers if len(numbers) == count and None not in numbers else None

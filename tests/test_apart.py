@@ -89,3 +89,21 @@ def test_the_bound_is_never_above_the_pieces_of_the_solid_and_mostly_equal():
         assert bound <= pieces, part.to_dict()
         equal += bound == pieces
     assert equal >= 0.9 * total
+
+
+def test_prisms_at_right_angles_that_overlap_in_their_boxes_may_still_be_apart():
+    """A seat with a notch at its rear left, and a chair back (along y) whose only material
+    down at the seat is a post over that notch: each meets the other's box, not the other."""
+    from helpers import polygon_loop
+
+    notched = Sketch.from_profiles([Profile(polygon_loop([(0, 0), (1, 0), (1, 1), (0.25, 1), (0.25, 0.8), (0, 0.8)]))],
+                                   (1.0, 1.0))
+    post_and_bar = Sketch.from_profiles([Profile(polygon_loop([(0, 0), (1, 0), (1, 1), (0.5, 1), (0.5, 0.1), (0, 0.1)]))],
+                                        (1.0, 1.0))  # u is z, v is x on a face along y
+    seat = (box(lo=(-1, -1, 0), hi=(1, 1, 0.2)), notched)
+    back = (box(lo=(-1, 0.8, 0), hi=(1, 1, 1), direction="y"), post_and_bar)
+    part = model_of(seat, back)
+    assert bound_of(part) == pieces_of(part) == 2
+    moved = model_of(seat, (back[0], Sketch.from_profiles([Profile(polygon_loop([(0, 0.9), (1, 0.9), (1, 1), (0, 1)]))],
+                                                          (1.0, 1.0))))  # a post at the right, over the seat
+    assert bound_of(moved) == pieces_of(moved) == 1

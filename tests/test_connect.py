@@ -6,12 +6,14 @@ pieces."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from recad_core.part.boxes import Direction, ExtrusionBox, Op
-from recad_core.generation.connect import MARGIN, hold_together, pull_together
+from recad_core.generation.connect import (MARGIN, MOST_SKETCH_CHOICES, SKETCH_CHOICES, hold_together, pull_together,
+                                          sketch_choices)
 from recad_core.part.model import Extrusion
 from recad_core.geometry.pieces import piece_count, union_groups
 from recad_core.part.sketch import Sketch
@@ -221,3 +223,26 @@ def test_with_pieces_allowed_a_part_in_pieces_leaves_out_what_keeps_it_so_and_wi
             assert all(d.verdict.accepted and piece_count(d.verdict.checked.solid.manifold) == 1 for d in left)
         else:
             assert not left
+
+
+def test_in_given_boxes_each_candidate_drawn_again_chooses_from_twice_as_many_near_sketches():
+    assert [sketch_choices(c, given_boxes=False) for c in range(5)] == [SKETCH_CHOICES] * 5
+    widths = [sketch_choices(c, given_boxes=True) for c in range(8)]
+    assert widths[:3] == [SKETCH_CHOICES, 2 * SKETCH_CHOICES, 4 * SKETCH_CHOICES]
+    assert max(widths) == widths[-1] == MOST_SKETCH_CHOICES
+
+
+@pytest.mark.parametrize("layout", ["table", "chair", "shelf"])
+def test_every_variant_of_the_example_layouts_is_kept(layout):
+    """16 variants of each example layout (seed 0, the bundled model) all come out: each one
+    piece and filling every box (the judge's rule), within the candidates allowed."""
+    from recad_core.commands.generate import read_boxes
+    from recad_core.generation.judge import Judge
+    from recad_core.generation.pipeline import RecadPipeline
+    from recad_core.options import Sampling
+
+    conditioning = read_boxes(Path(__file__).parents[1] / "examples" / f"{layout}_boxes.json")
+    sampling = Sampling()
+    drawn = RecadPipeline.from_pretrained().generate(count=16, seed=0, sampling=sampling, conditioning=conditioning,
+                                                     judge=Judge.of(sampling, conditioning))
+    assert [d.verdict.accepted for d in drawn] == [True] * 16

@@ -424,4 +424,4 @@ def test_in_contour_mode_the_near_sketches_are_the_training_latents_decoded(pipe
     decoded = pipeline.networks.decode(pipeline.retrieval.latents[indices].reshape(2, 3, 4, 4))
     contour = pipeline.near_sketches(indices, Mode.CONTOUR)
     assert [s.raster.tolist() for s in contour] == [r.tolist() for r in decoded if r.any()]
-    assert pipeline.near_sketches(indices, Mode.RETRIEVAL) == [pipeline.retrieval.sketch(i) for i in indices]
+    assert list(pipeline.near_sketches(indices, Mode.RETRIEVAL)) == [pipeline.retrieval.sketch(i) for i in indices]

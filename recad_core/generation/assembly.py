@@ -12,7 +12,7 @@ near sketches come from the `near` function it is given.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from typing import TypeVar
 
@@ -33,7 +33,7 @@ SOURCE = "recad.generate"
 
 T = TypeVar("T")
 #: near(database indices) -> those retrieval entries as sketches of the set's mode.
-NearSketches = Callable[[list[int]], list[Sketch]]
+NearSketches = Callable[[list[int]], Iterable[Sketch]]
 
 
 @dataclass(frozen=True)
@@ -118,14 +118,15 @@ def assemble(sampled: SampledSet, *, near: NearSketches, boxes: Sequence[Extrusi
     if not starts_with_union([e.box.op for e in extrusions]):
         return Generated(None, "no union box")
 
-    def alternatives(e: int) -> list[Extrusion]:
+    def alternatives(e: int) -> Iterator[Extrusion]:
+        """Made as they are tried: a part joined early needs few of them."""
         slot = slots[e]
         if slot is None:
-            return []
+            return iter(())
         others = near(sampled.choices[slot])
         if e < len(boxes):  # a given box: only sketches that fill it (`PieceRule`)
-            return [Extrusion(boxes[e], sketch) for sketch in others if fills_face(sketch)]
-        return [x for x in (fitted(slot, sketch) for sketch in others) if x is not None]
+            return (Extrusion(boxes[e], sketch) for sketch in others if fills_face(sketch))
+        return (x for x in (fitted(slot, sketch) for sketch in others) if x is not None)
 
     model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, str(provenance["index"]))
     if not any(sampled.choices):

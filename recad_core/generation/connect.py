@@ -28,7 +28,7 @@ A trial on a part of unions only is not built where its prisms certainly stay ap
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 from manifold3d import CrossSection, Manifold
@@ -46,6 +46,17 @@ MARGIN = 0.02
 #: How many of a latent's nearest training sketches (the nearest included) a part in pieces
 #: may choose from, per extrusion.
 SKETCH_CHOICES = 8
+#: The most a candidate in given boxes may choose from (`sketch_choices`).
+MOST_SKETCH_CHOICES = 64
+
+
+def sketch_choices(candidate: int, *, given_boxes: bool) -> int:
+    """How many near sketches each extrusion of candidate `candidate` (0 first) may choose
+    from: SKETCH_CHOICES, and in given boxes twice as many for each candidate drawn again, up
+    to MOST_SKETCH_CHOICES. A redraw in given boxes can only change sketches, and the near
+    sketches of a plate's latent tend to share what keeps it from its legs (holes or no
+    material where they stand), so each redraw looks further."""
+    return SKETCH_CHOICES if not given_boxes else min(SKETCH_CHOICES << candidate, MOST_SKETCH_CHOICES)
 
 
 def _bridges(lo: np.ndarray, hi: np.ndarray, unions: np.ndarray, margin: float) -> list[tuple[int, int]]:
@@ -100,7 +111,7 @@ def pull_together(x0: np.ndarray, unions: np.ndarray, movable: np.ndarray, *, st
     return (x0 - strength * grad * movable[..., None]).astype(x0.dtype)
 
 
-def hold_together(model: CADModel, alternatives: Callable[[int], list[Extrusion]], *,
+def hold_together(model: CADModel, alternatives: Callable[[int], Iterable[Extrusion]], *,
                   optional: Sequence[int] = ()) -> tuple[CADModel, Solid]:
     """`model` with extrusion i swapped for one of `alternatives(i)`, for each i in order,
     wherever the swap leaves its solid in fewer pieces and a valid part (`validity.check_part`:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +46,7 @@ from .align import align_axes
 from .assembly import MIN_BOX_SIZE, SOURCE, Generated, SampledSet, assemble, take_slots
 from .bundled import INDEX_FILE, installed_folder
 from .backend import Networks, resolve_backend
-from .connect import SKETCH_CHOICES, pull_together
+from .connect import pull_together, sketch_choices
 from .judge import Verdict
 from .retrieval import SketchRetrieval
 from .sampling import sample, steer
@@ -446,12 +446,13 @@ class RecadPipeline:
         framed = [b * self.n_max + slot for b, f in enumerate(frames) for slot in f]
         sketches, choices = [None] * latents.shape[0] * self.n_max, [[]] * latents.shape[0] * self.n_max
         if framed:
+            choice_count = sketch_choices(candidate, given_boxes=boxes is not None)
             for k, sketch, near_ones in zip(framed, *self._sketches_and_choices(latents.reshape(-1, 3, 4, 4)[framed],
-                                                                               sampling)):
+                                                                               sampling, choice_count)):
                 sketches[k], choices[k] = sketch, near_ones
         rows = [slice(b * self.n_max, (b + 1) * self.n_max) for b in range(len(indices))]
 
-        def near(entries: list[int]) -> list[Sketch]:
+        def near(entries: list[int]) -> Iterator[Sketch]:
             return self.near_sketches(entries, sampling.mode)
 
         out = [assemble(SampledSet(coords[b], guide[b], sources[b], sketches[rows[b]], choices[rows[b]]),
@@ -462,28 +463,28 @@ class RecadPipeline:
         self._lap("decode", clock)
         return out
 
-    def _sketches_and_choices(self, latents: np.ndarray,
-                              sampling: Sampling) -> tuple[list[Sketch | None], list[list[int]]]:
+    def _sketches_and_choices(self, latents: np.ndarray, sampling: Sampling,
+                              choices: int) -> tuple[list[Sketch | None], list[list[int]]]:
         """Each latent's sketch (`decode_sketches`) and, where a part in pieces may take others
         (with `connect`), the database indices of the near ones it may take instead
-        (`near_sketches`), SKETCH_CHOICES in all with its own: in retrieval mode its
-        next-nearest training sketches, in contour mode its nearest training latents."""
+        (`near_sketches`), `choices` in all with its own (`sketch_choices`): in retrieval mode
+        its next-nearest training sketches, in contour mode its nearest training latents."""
         mode = Mode(sampling.mode)
         if sampling.connect == 0:
             return self.decode_sketches(latents, mode), [[]] * len(latents)
-        ranked = self.retrieval.nearest(latents, SKETCH_CHOICES).tolist()
+        ranked = self.retrieval.nearest(latents, choices).tolist()
         if mode is Mode.RETRIEVAL:
             return [self.retrieval.sketch(r[0]) for r in ranked], [r[1:] for r in ranked]
         return self.decode_sketches(latents, mode), [r[:-1] for r in ranked]
 
-    def near_sketches(self, indices: list[int], mode: Mode) -> list[Sketch]:
-        """Retrieval database entries as sketches of `mode`: their vector loops, or the contours
-        of their latents' decoded rasters (so a contour-mode part stays made of decoded
-        rasters); empty decodings are left out."""
+    def near_sketches(self, indices: list[int], mode: Mode) -> Iterator[Sketch]:
+        """Retrieval database entries as sketches of `mode`: their vector loops, each read as it
+        is taken, or the contours of their latents' decoded rasters (so a contour-mode part
+        stays made of decoded rasters); empty decodings are left out."""
         if Mode(mode) is Mode.RETRIEVAL or not indices:
-            return [self.retrieval.sketch(j) for j in indices]
+            return (self.retrieval.sketch(j) for j in indices)
         latents = self.retrieval.latents[indices].reshape(len(indices), 3, 4, 4)
-        return [s for s in self.decode_sketches(latents, mode) if s is not None]
+        return (s for s in self.decode_sketches(latents, mode) if s is not None)
 
     def _lap(self, stage: str, since: float) -> float:
         now = time.perf_counter()

@@ -10,9 +10,9 @@ trial whose bound is no lower than the part's pieces now cannot leave fewer, so 
 built; the trials that are built are the same, and so are the parts.
 
 The test is conservative by APART: pieces closer than that may touch (the solid builder's
-snapping and tolerance act far below it). Pieces of prisms along different directions
-are compared through the other's world box: a section that does not meet the shadow of the
-other's box on its face does not meet the other.
+snapping and tolerance act far below it). Prisms along one direction meet where their face
+sections do; prisms at right angles meet only where each has material within the other's
+height, over a common stretch of the one axis their faces share.
 """
 
 from __future__ import annotations
@@ -60,28 +60,38 @@ def footprint(box: ExtrusionBox, face: CrossSection) -> Footprint:
     return Footprint(box.direction, tuple(p.offset(APART, JoinType.Miter) for p in pieces), lo - APART, hi + APART)
 
 
-def _shadow(lo: np.ndarray, hi: np.ndarray, direction: Direction) -> CrossSection:
-    """A world box (lo, hi) seen along `direction`: the rectangle it covers on that face."""
-    u, v, _ = direction.frame
-    return CrossSection.square((hi[u] - lo[u], hi[v] - lo[v])).translate((lo[u], lo[v]))
+def _rect(lo: tuple[float, float], hi: tuple[float, float]) -> CrossSection:
+    return CrossSection.square((hi[0] - lo[0], hi[1] - lo[1])).translate(lo)
 
 
-def _meets(section: CrossSection, other: CrossSection) -> bool:
-    return (section ^ other).area() > 0.0
+def _reach(a: Footprint, i: int, b: Footprint, j: int) -> list[tuple[float, float]]:
+    """Where piece i of `a` has material within the height of piece j of `b` (another
+    direction), along the one world axis both faces share: intervals of that axis."""
+    u, v, _ = a.direction.frame
+    across, along = (u, v) if b.direction.axis == u else (v, u)  # b's normal lies on a's face
+    lo, hi = np.empty(3), np.empty(3)
+    lo[across], hi[across] = b.lo[j, across], b.hi[j, across]
+    lo[along], hi[along] = a.lo[i, along], a.hi[i, along]
+    strip = a.grown[i] ^ _rect((lo[u], lo[v]), (hi[u], hi[v]))
+    k = 0 if along == u else 1
+    return [(p.bounds()[k], p.bounds()[k + 2]) for p in strip.decompose() if not p.is_empty()]
 
 
 def may_touch(a: Footprint, b: Footprint) -> np.ndarray:
-    """(a.pieces, b.pieces) bool: False where the two prism pieces certainly do not touch."""
+    """(a.pieces, b.pieces) bool: False where the two prism pieces certainly do not touch.
+    Along one direction: their grown sections do not meet. Along two: where each has
+    material within the other's height, they cover no common stretch of the axis their
+    faces share (two prisms at right angles meet only there)."""
     out = np.zeros((a.pieces, b.pieces), bool)
     for i in range(a.pieces):
         for j in range(b.pieces):
             if (a.lo[i] > b.hi[j]).any() or (b.lo[j] > a.hi[i]).any():
                 continue
             if a.direction is b.direction:
-                out[i, j] = _meets(a.grown[i], b.grown[j])
+                out[i, j] = (a.grown[i] ^ b.grown[j]).area() > 0.0
             else:
-                out[i, j] = (_meets(a.grown[i], _shadow(b.lo[j], b.hi[j], a.direction))
-                             and _meets(b.grown[j], _shadow(a.lo[i], a.hi[i], b.direction)))
+                out[i, j] = any(max(p0, q0) <= min(p1, q1) for p0, p1 in _reach(a, i, b, j)
+                                for q0, q1 in _reach(b, j, a, i))
     return out
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Union
 
 import numpy as np
@@ -210,8 +211,15 @@ class Loop:
         return float(np.ptp(pts, axis=0).max()) if len(pts) > 1 else 1.0
 
     def polygon(self) -> np.ndarray:
-        """(N, 2) vertices of the polygonized loop, not repeating the first at the end."""
-        return np.concatenate([c.points() for c in self.curves], axis=0)
+        """(N, 2) vertices of the polygonized loop, not repeating the first at the end
+        (read-only: made once, since a sketch checks its frame with them and builds from them)."""
+        return self._polygon
+
+    @cached_property
+    def _polygon(self) -> np.ndarray:
+        vertices = np.concatenate([c.points() for c in self.curves], axis=0)
+        vertices.flags.writeable = False
+        return vertices
 
     def to_list(self) -> list[dict]:
         return [c.to_dict() for c in self.curves]

@@ -107,3 +107,12 @@ def test_prisms_at_right_angles_that_overlap_in_their_boxes_may_still_be_apart()
     moved = model_of(seat, (back[0], Sketch.from_profiles([Profile(polygon_loop([(0, 0.9), (1, 0.9), (1, 1), (0, 1)]))],
                                                           (1.0, 1.0))))  # a post at the right, over the seat
     assert bound_of(moved) == pieces_of(moved) == 1
+
+
+def test_a_box_that_no_sketch_can_join_to_the_rest_is_bounded_without_looking_at_one():
+    top = (box(lo=(-1, -1, 0.8), hi=(1, 1, 1)), ring())
+    leg = (box(lo=(-0.1, -0.1, -1), hi=(0.1, 0.1, 0.85)), full_sketch())  # under the top's hole
+    part = model_of(top, leg)
+    bound = UnionBound(extrusion_face)
+    assert bound.at_least_in_box(part.extrusions, 1) == 2  # the top, and whatever stands in the leg's box
+    assert bound.at_least_in_box(part.extrusions, 0) == 0  # a top without the hole would join the leg

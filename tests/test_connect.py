@@ -14,13 +14,14 @@ import pytest
 from recad_core.part.boxes import Direction, ExtrusionBox, Op
 from recad_core.generation.connect import (MARGIN, MOST_SKETCH_CHOICES, SKETCH_CHOICES, hold_together, pull_together,
                                           sketch_choices)
+from recad_core.part.curves import Profile
 from recad_core.part.model import Extrusion
 from recad_core.geometry.pieces import piece_count, union_groups
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import build_solid
 from recad_core.geometry.validity import check_part
 
-from helpers import N, box, full_raster, full_sketch, model_of
+from helpers import N, box, circle_loop, full_raster, full_sketch, model_of, rect_loop
 
 
 def boxes_of(x0: np.ndarray, ops: list[Op]) -> list[ExtrusionBox]:
@@ -142,17 +143,20 @@ def test_a_swap_is_kept_only_when_the_part_passes_the_validity_check(monkeypatch
     assert seen == [full, wide] and joined.extrusions[0] is wide and piece_count(solid.manifold) == 1
 
 
-def test_trials_the_bound_shows_cannot_join_are_not_built_and_the_part_is_the_same(monkeypatch):
-    """A table top with holes where its legs stand, offered tops with and without them."""
-    import recad_core.generation.connect as connect
-    from helpers import circle_loop, rect_loop
-    from recad_core.part.curves import Profile
-
+def holed_table():
+    """A table top with a hole where each of its four legs stands: (part, top box, top sketch, leg boxes)."""
     holes = tuple(circle_loop(x, y, 0.08) for x in (0.1, 0.9) for y in (0.1, 0.9))
     holed = Sketch.from_profiles([Profile(rect_loop(0, 0, 1, 1), holes)], (1.0, 1.0))
     top, legs = box(lo=(-1, -1, 0.8)), [box(lo=(x, y, -1), hi=(x + 0.1, y + 0.1, 0.85))
                                          for x in (-0.85, 0.75) for y in (-0.85, 0.75)]
-    part = model_of((top, holed), *((leg, full_sketch()) for leg in legs))
+    return model_of((top, holed), *((leg, full_sketch()) for leg in legs)), top, holed, legs
+
+
+def test_trials_the_bound_shows_cannot_join_are_not_built_and_the_part_is_the_same(monkeypatch):
+    """A table top with holes where its legs stand, offered tops with and without them."""
+    import recad_core.generation.connect as connect
+
+    part, top, holed, legs = holed_table()
     offered = {0: [Extrusion(top, holed), Extrusion(top, left_part(0.5)), Extrusion(top, full_sketch())],
                **{i: [Extrusion(legs[i - 1], left_part(0.3))] for i in range(1, 5)}}
     builds = []
@@ -173,6 +177,21 @@ def test_trials_the_bound_shows_cannot_join_are_not_built_and_the_part_is_the_sa
     # built: the part, the half top (the two legs under it join), the full top; the holed top
     # was shown to leave the legs apart
     assert with_bound == 3 < len(builds) == 4
+
+
+def test_a_given_box_that_no_sketch_can_join_is_offered_none():
+    """The legs stand under the holes of the top: only another top can join them."""
+    part, top, holed, legs = holed_table()
+    asked = []
+
+    def offered(i: int) -> list[Extrusion]:
+        asked.append(i)
+        return [Extrusion(top, holed)] if i == 0 else [Extrusion(legs[i - 1], left_part(0.3))]
+
+    kept, solid = hold_together(part, offered, given_boxes=range(5))
+    assert asked == [0] and kept is part and piece_count(solid.manifold) == 5
+    hold_together(part, offered)  # sampled boxes: every extrusion is offered its near sketches
+    assert asked == [0, 0, 1, 2, 3, 4]
 
 
 # A plate, and a cut through its middle that leaves it in two halves.

@@ -131,7 +131,8 @@ def assemble(sampled: SampledSet, *, near: NearSketches, boxes: Sequence[Extrusi
     model = CADModel(tuple(extrusions), normalization or Normalization(), provenance, str(provenance["index"]))
     if not any(sampled.choices):
         return Generated(model)
-    held, solid = hold_together(model, alternatives, optional=range(n_given, len(extrusions)) if leave_out else ())
+    held, solid = hold_together(model, alternatives, optional=range(n_given, len(extrusions)) if leave_out else (),
+                                given_boxes=range(len(boxes)))
     sampled_ones = {id(e) for e in model.extrusions}
     swapped = [e for e, now in enumerate(held.extrusions) if id(now) not in sampled_ones]
     left_out = len(model.extrusions) - len(held.extrusions)

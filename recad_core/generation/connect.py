@@ -28,7 +28,7 @@ A trial on a part of unions only is not built where its prisms certainly stay ap
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Collection, Iterable, Sequence
 
 import numpy as np
 from manifold3d import CrossSection, Manifold
@@ -111,15 +111,21 @@ def pull_together(x0: np.ndarray, unions: np.ndarray, movable: np.ndarray, *, st
     return (x0 - strength * grad * movable[..., None]).astype(x0.dtype)
 
 
+def _unions_only(extrusions: Sequence[Extrusion]) -> bool:
+    return all(e.box.op is Op.UNION for e in extrusions)
+
+
 def hold_together(model: CADModel, alternatives: Callable[[int], Iterable[Extrusion]], *,
-                  optional: Sequence[int] = ()) -> tuple[CADModel, Solid]:
+                  optional: Sequence[int] = (), given_boxes: Collection[int] = ()) -> tuple[CADModel, Solid]:
     """`model` with extrusion i swapped for one of `alternatives(i)`, for each i in order,
     wherever the swap leaves its solid in fewer pieces and a valid part (`validity.check_part`:
     solids that touch along an edge only count as one piece but are not), until it is one
     piece; still in pieces, it leaves out the extrusions `optional` names, last first,
     wherever that leaves it in fewer pieces and a valid part starting with a union (a cut that
     severs it, a boss that does not meet it). A model that is one piece or does not build is
-    left as it is. Returns the model and its solid (`solid.build_solid`'s)."""
+    left as it is. The alternatives of the extrusions `given_boxes` names keep their box (a
+    given layout's), so where no sketch in that box can join the part, none is looked at.
+    Returns the model and its solid (`solid.build_solid`'s)."""
     faces: dict[int, tuple[Extrusion, CrossSection]] = {}  # by id, holding the extrusion so the id stays its own
     prisms: dict[int, Manifold] = {}
 
@@ -142,12 +148,18 @@ def hold_together(model: CADModel, alternatives: Callable[[int], Iterable[Extrus
     def cannot_join(extrusions: tuple[Extrusion, ...], count: int) -> bool:
         """Whether `extrusions` are all unions and certainly leave no fewer than `count`
         pieces (`apart`), so a trial need not build them."""
-        return all(e.box.op is Op.UNION for e in extrusions) and bound.at_least(extrusions) >= count
+        return _unions_only(extrusions) and bound.at_least(extrusions) >= count
+
+    def no_sketch_joins(i: int, count: int) -> bool:
+        """Whether no sketch at all in extrusion i's given box leaves fewer than `count` pieces."""
+        return i in given_boxes and _unions_only(model.extrusions) and bound.at_least_in_box(model.extrusions, i) >= count
 
     solid, count = built(model.extrusions)
     for i in range(len(model.extrusions)):
         if count is None or count <= 1:
             break
+        if no_sketch_joins(i, count):
+            continue
         for other in alternatives(i):
             swapped = model.with_extrusion(i, other)
             if cannot_join(swapped.extrusions, count):

@@ -137,3 +137,15 @@ class UnionBound:
                         parent[ra] = rb
                         groups -= 1
         return groups
+
+    def at_least_in_box(self, extrusions: Sequence[Extrusion], i: int) -> int:
+        """A lower bound on the pieces of `extrusions` with extrusion i's sketch swapped for any
+        sketch in its box, without looking at one: where the whole box cannot touch the others,
+        their groups and at least one piece of its own; else 0 (no bound)."""
+        box = extrusions[i].box
+        u0, u1, v0, v1 = box.face_bounds
+        whole = footprint(box, _rect((u0, v0), (u1, v1)))
+        others = [e for k, e in enumerate(extrusions) if k != i]
+        if any(may_touch(whole, self._footprint(e)).any() for e in others):
+            return 0
+        return self.at_least(others) + 1

@@ -23,7 +23,6 @@ from recad_core.commands.generate import read_boxes
 from recad_core.errors import RecadFileError, ValidationError
 from recad_core.generation import bundled
 from recad_core.generation.backend import resolve_backend
-from recad_core.generation.encoding import GUIDES, with_item_tags
 from recad_core.generation.judge import Judge
 from recad_core.generation.networks import box_float64
 from recad_core.generation.networks.onnx_export import export_onnx, graph_bytes
@@ -48,16 +47,14 @@ def both(request) -> tuple[OnnxNetworks, TorchNetworks]:
             TorchNetworks.load(**{name: index.folders[name] for name in NETWORKS}))
 
 
-def random_inputs(batch: int, n: int, rng: np.random.Generator, item_tags: int = 0) -> dict[str, tuple[np.ndarray, ...]]:
+def random_inputs(batch: int, n: int, rng: np.random.Generator) -> dict[str, tuple[np.ndarray, ...]]:
     """Inputs of each graph as the sampler gives them: noise, boxes in [-1, 1] with one-hot
-    guidance (and, for a box denoiser with `item_tags`, slot i's tag i), timesteps of the
-    training schedule, binary rasters."""
+    guidance, timesteps of the training schedule, binary rasters."""
     guide = np.concatenate([np.eye(3)[rng.integers(0, 3, (batch, n))], np.eye(2)[rng.integers(0, 2, (batch, n))]], -1)
-    tagged = with_item_tags(guide, np.broadcast_to(np.arange(n), (batch, n)), item_tags)
     coords = rng.uniform(-1, 1, (batch, n, 6))
     t = rng.integers(0, 1000, batch)
     f32 = np.float32
-    return {"box_denoiser": (rng.standard_normal((batch, n, 6), f32), tagged.astype(f32), t),
+    return {"box_denoiser": (rng.standard_normal((batch, n, 6), f32), guide.astype(f32), t),
             "sketch_denoiser": (rng.standard_normal((batch, n, 3, 4, 4), f32),
                                 np.concatenate([coords, guide], -1).astype(f32), t),
             "vae_decoder": (rng.standard_normal((batch * n, 3, 4, 4), f32),),
@@ -67,7 +64,7 @@ def random_inputs(batch: int, n: int, rng: np.random.Generator, item_tags: int =
 @pytest.mark.parametrize("batch", [1, 7])
 def test_each_graph_gives_torch_s_output_within_1e_4(both, batch: int) -> None:
     onnx, torch_nets = both
-    inputs = random_inputs(batch, onnx.n_max, np.random.default_rng(batch), onnx.item_tags)
+    inputs = random_inputs(batch, onnx.n_max, np.random.default_rng(batch))
     pairs = {"box_denoiser": (onnx.box_eps, torch_nets.box_eps),
              "sketch_denoiser": (onnx.sketch_eps, torch_nets.sketch_eps),
              "vae_decoder": (lambda z: onnx.sessions["vae_decoder"].run(None, {"latents": z})[0],
@@ -93,7 +90,7 @@ def test_the_box_denoiser_s_predictions_are_the_same_float32_numbers_on_both_bac
     """Both run it in float64 (`box_float64`), so rounding to float32 hides their difference:
     in float32 they differed by about 2e-6, which ten sampling steps made 1e-5 in the boxes."""
     onnx, torch_nets = both
-    x, guide, t = random_inputs(256, onnx.n_max, np.random.default_rng(3), onnx.item_tags)["box_denoiser"]
+    x, guide, t = random_inputs(256, onnx.n_max, np.random.default_rng(3))["box_denoiser"]
     a, b = onnx.box_eps(x, guide, t), torch_nets.box_eps(x, guide, t)
     assert np.abs(a - b).max() <= 1e-6 and np.mean(a == b) >= 0.999
     with torch.no_grad():  # and the float64 copy is the trained float32 network
@@ -104,7 +101,7 @@ def test_the_box_denoiser_s_predictions_are_the_same_float32_numbers_on_both_bac
 def test_a_float32_box_graph_exported_before_the_float64_ones_still_runs(copied: Path) -> None:
     nets = RecadPipeline.from_pretrained(copied, backend="torch").networks
     g = torch.Generator().manual_seed(0)
-    inputs = (torch.randn(2, nets.n_max, 6, generator=g), torch.randn(2, nets.n_max, GUIDES + nets.item_tags, generator=g),
+    inputs = (torch.randn(2, nets.n_max, 6, generator=g), torch.randn(2, nets.n_max, 5, generator=g),
               torch.tensor([10, 500]))
     (copied / "onnx" / "box_denoiser.onnx").write_bytes(graph_bytes("box_denoiser", nets.box_denoiser, inputs))
     index = json.loads((copied / INDEX_FILE).read_text())
@@ -112,7 +109,7 @@ def test_a_float32_box_graph_exported_before_the_float64_ones_still_runs(copied:
                                                 copied / "box_denoiser" / "diffusion_pytorch_model.safetensors")
     (copied / INDEX_FILE).write_text(json.dumps(index))
     onnx = RecadPipeline.from_pretrained(copied, backend="onnx").networks
-    x, guide, t = random_inputs(7, nets.n_max, np.random.default_rng(4), nets.item_tags)["box_denoiser"]
+    x, guide, t = random_inputs(7, nets.n_max, np.random.default_rng(4))["box_denoiser"]
     assert onnx.input_types["box_denoiser"]["x"] is np.float32
     assert np.abs(onnx.box_eps(x, guide, t) - nets.box_eps(x, guide, t)).max() <= 1e-4
 

@@ -367,28 +367,6 @@ def test_item_frames_are_each_item_s_first_slot_in_slot_order():
     assert list(enc.first_slots(np.array([0, 0, 0, 0]))) == [0]
 
 
-def test_item_tags_are_shared_by_an_item_s_copies_and_differ_between_items():
-    tags = enc.item_tags(np.array([[2, 0, 2, 1]]), 4)
-    assert tags.shape == (1, 4, 4) and (tags.sum(-1) == 1).all()
-    assert (tags[0, 0] == tags[0, 2]).all() and len({tags[0, k].argmax() for k in (0, 1, 3)}) == 3
-    ordered = enc.item_tags(np.array([[2, 0, 2, 1]]), 4, order=np.array([[3, 1, 0, 2]]))  # item i takes tag order[i]
-    assert [int(t.argmax()) for t in ordered[0]] == [0, 3, 0, 1]
-
-
-def test_a_box_denoiser_with_item_tags_is_given_each_slot_s_item_tag(pipeline):
-    vae, _, sketches = tiny_parts()
-    boxes = BoxDenoiser(n_max=4, width=16, layers=1, heads=2, feedforward=16, guidance_histogram=HIST, item_tags=4)
-    tagged = RecadPipeline(TorchNetworks(vae, boxes, sketches), pipeline.retrieval, schedule=pipeline.schedule)
-    seen = []
-    box_eps = tagged.networks.box_eps
-    tagged.networks.box_eps = lambda x, g, t: seen.append(g) or box_eps(x, g, t)
-    drawn = tagged.generate(count=3, seed=1, sampling=Sampling(steps=2, guidance=[Z_UNION, Z_UNION]))
-    assert len(drawn) == 3 and seen and all(g.shape == (3, 4, enc.GUIDES + 4) for g in seen)
-    kinds, tags = seen[0][..., :enc.GUIDES], seen[0][..., enc.GUIDES:]
-    assert (kinds == kinds[:, :1]).all()  # one kind: only the tags tell the two items apart
-    assert all(len({int(t.argmax()) for t in row}) == 2 for row in tags)
-
-
 def item_frames_pipeline(pipeline) -> RecadPipeline:
     """The tiny pipeline with a sketch denoiser that takes one frame per extrusion."""
     vae, boxes, _ = tiny_parts()

@@ -169,17 +169,6 @@ def test_box_loss_goes_down_and_config_carries_histogram(data_dir: Path, tmp_pat
     assert config["n_max"] == 6 and config["guidance_histogram"] == guidance_histogram(models)
 
 
-def test_a_box_denoiser_with_item_tags_trains_on_tagged_guides_and_says_so(data_dir: Path, tmp_path: Path) -> None:
-    summary = train_boxes(data_dir, tmp_path, steps=40, batch_size=16, network={**BOX_NET, "item_tags": 6},
-                          progress=False)
-    early, late = early_late(tmp_path, "boxes")
-    assert late < 0.8 * early and summary["steps"] == 40
-    model = BoxDenoiser.from_pretrained(str(tmp_path / "box_denoiser"))
-    assert model.config.item_tags == 6 and model.guide_in[0].in_features == GUIDES + 6
-    with pytest.raises(TrainingError, match="item_tags"):
-        train_boxes(data_dir, tmp_path / "few", steps=2, batch_size=8, network={**BOX_NET, "item_tags": 3}, progress=False)
-
-
 def test_sketch_loss_goes_down_and_config_carries_latent_scale(data_dir: Path, vae_out: Path, tmp_path: Path) -> None:
     out = with_vae(vae_out, tmp_path)
     summary = train_sketches(data_dir, out, steps=40, batch_size=8, network=SKETCH_NET, progress=False)

@@ -78,9 +78,6 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--item-frames", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_ITEM_FRAMES,
                    help="sketches: one frame per extrusion rather than N_max slots with padding copies (default: "
                         f"{'on' if defaults.TRAIN_ITEM_FRAMES else 'off'}; the procedural model was trained without)")
-    p.add_argument("--item-tags", action="store_true",
-                   help="boxes: tag each slot with its item, so that two extrusions of one kind are told apart "
-                        "from an extrusion and its padding copy (default: off)")
     p.add_argument("--ema", action=argparse.BooleanOptionalAction, default=None,
                    help="save a moving average of the weights rather than the last step's (default per stage: "
                         f"{_per_stage({k: 'on' if v else 'off' for k, v in defaults.TRAIN_EMA.items()})})")
@@ -105,8 +102,6 @@ def run(args: argparse.Namespace) -> int:
                  if v is not None}
         if args.stage == "sketches":
             given["network"] = {"contact_maps": args.contact_maps, "item_frames": args.item_frames}
-        if args.stage == "boxes" and args.item_tags:
-            given["network"] = {"item_tags": args.n_max}
         s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **given, **common)
         resumed = f", resumed at step {s['resumed_from']}" if s["resumed_from"] else ""
         line = (f"{s['stage']}: {s['steps']} steps{resumed} in {s['seconds']:.0f} s on {s['world_size']} "

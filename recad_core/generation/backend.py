@@ -39,20 +39,17 @@ def rasters_of(decoded: np.ndarray) -> np.ndarray:
 class Networks(Protocol):
     """The three networks of a trained pipeline, and the facts of their configs the pipeline
     needs: slots per part (`n_max`), the sketch latents' scale, whether the sketch denoiser
-    takes one frame per extrusion (`item_frames`) or every slot, the length of the box
-    denoiser's item tags (`item_tags`, 0 for none), the training histogram of (direction, op)
-    sets and the device they run on."""
+    takes one frame per extrusion (`item_frames`) or every slot, the training histogram of
+    (direction, op) sets and the device they run on."""
 
     n_max: int
     latent_scale: float
     item_frames: bool
-    item_tags: int
     guidance_histogram: list
     device: str
 
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Noisy boxes (B, N, 6), guidance with item tags (B, N, 5 + item_tags), timesteps (B,)
-        -> predicted noise (B, N, 6)."""
+        """Noisy boxes (B, N, 6), guidance (B, N, 5), timesteps (B,) -> predicted noise (B, N, 6)."""
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Noisy latents (B, F, 3, 4, 4), boxes E (B, F, 11), timesteps (B,) -> predicted noise;

@@ -48,22 +48,6 @@ def padded_sources(n: int, n_max: int, rng: np.random.Generator) -> np.ndarray:
     return source
 
 
-def item_tags(sources, tags: int, order=None) -> np.ndarray:
-    """(..., N, tags) one-hot tags of the slots' items (`sources` (..., N)), the same for an
-    item and its padding copies: with them a box denoiser can tell two items of one kind from
-    one item and its copy, which it otherwise lays on one box. `order` (..., tags) gives the
-    items their tags (training draws it at random); without it item i takes tag i."""
-    sources = np.asarray(sources)
-    tag = sources if order is None else np.take_along_axis(np.asarray(order), sources, -1)
-    return np.eye(tags, dtype=np.float32)[tag]
-
-
-def with_item_tags(guide: np.ndarray, sources, tags: int, order=None) -> np.ndarray:
-    """The guidance E_g (..., N, 5) as a box denoiser with `tags` item tags takes it: with
-    `item_tags` appended, or as it is for none."""
-    return np.concatenate([guide, item_tags(sources, tags, order).astype(guide.dtype)], -1) if tags else guide
-
-
 def first_slots(source: np.ndarray) -> np.ndarray:
     """Each item's first slot, in slot order: the frames of a sketch denoiser that sees every
     item once (`SketchDenoiser` with item_frames). Slots are shuffled, so the items come in a

@@ -152,14 +152,13 @@ class OnnxNetworks:
     device = "cpu"
 
     def __init__(self, sessions: dict[str, ort.InferenceSession], *, n_max: int, latent_scale: float,
-                 guidance_histogram: list, item_frames: bool = False, item_tags: int = 0, threads: int = 0):
+                 guidance_histogram: list, item_frames: bool = False, threads: int = 0):
         self.sessions = sessions
         self.input_types = {name: _input_types(name, session) for name, session in sessions.items()}
         self.threads = threads
         self.n_max = n_max
         self.latent_scale = latent_scale
         self.item_frames = item_frames
-        self.item_tags = item_tags
         self.guidance_histogram = guidance_histogram
 
     @classmethod
@@ -170,18 +169,15 @@ class OnnxNetworks:
         sketches = _config(folders["sketch_denoiser"], "sketch denoiser")
         n_max, scale, histogram = boxes.get("n_max"), sketches.get("latent_scale"), boxes.get("guidance_histogram")
         item_frames = sketches.get("item_frames", False)  # saved before the option: N_max slots
-        item_tags = boxes.get("item_tags", 0)  # saved before the option: none
         if not isinstance(n_max, int) or not isinstance(scale, (int, float)) or not isinstance(
-                histogram, (list, type(None))) or not isinstance(item_frames, bool) or not isinstance(
-                item_tags, int) or isinstance(item_tags, bool) or item_tags < 0:
+                histogram, (list, type(None))) or not isinstance(item_frames, bool):
             raise RecadFileError(f"{root}: the denoisers' configs need n_max (an integer), latent_scale (a number), "
-                                 f"guidance_histogram (a list or null), item_frames (true or false, if given) and "
-                                 f"item_tags (a count, if given)")
+                                 f"guidance_histogram (a list or null) and item_frames (true or false, if given)")
         options = session_options(threads)
         sessions = {name: _session(root / ONNX_DIR / f"{name}.onnx", checked_graph(root, name, entries.get(name)),
                                    options, graph) for name, graph in GRAPHS.items()}
         return cls(sessions, n_max=n_max, latent_scale=float(scale), guidance_histogram=histogram or [],
-                   item_frames=item_frames, item_tags=item_tags, threads=threads)
+                   item_frames=item_frames, threads=threads)
 
     def _run(self, name: str, *arrays: np.ndarray) -> np.ndarray:
         """Graph `name` on `arrays`, each given in the type its input declares (a box denoiser

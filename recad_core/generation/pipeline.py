@@ -251,10 +251,8 @@ class RecadPipeline:
         def connected(x0: np.ndarray) -> np.ndarray:
             return pull_together(x0, unions(x0), movable, strength=sampling.connect)
 
-        tagged = enc.with_item_tags(guide, sources, self.networks.item_tags)
-
         def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-            e = self.networks.box_eps(x, tagged, t)
+            e = self.networks.box_eps(x, guide, t)
             return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
 
         coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler,

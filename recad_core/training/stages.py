@@ -107,22 +107,13 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defau
                 n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                 network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
                 one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["boxes"]) -> dict:
-    """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5), with
-    `network={"item_tags": n_max}` each slot's item tag too, the items taking a random order
-    of the tags in each set (drawn from the step's generator); the dataset's guidance
-    histogram goes into its config. Saved to OUT/box_denoiser."""
+    """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5); the
+    dataset's guidance histogram goes into its config. Saved to OUT/box_denoiser."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     histogram, scheduler = guidance_histogram(data.models), _schedule(out)
-    tags = int((network or {}).get("item_tags", 0))
-    if tags and tags < n_max:
-        raise TrainingError(f"item_tags must be 0 or at least n_max ({n_max}), got {tags}")
 
     def loss_fn(model, batch, generator):
-        guide = batch["guide"]
-        if tags:
-            order = torch.argsort(torch.rand(guide.shape[0], tags, generator=generator), dim=1).numpy()
-            guide = torch.from_numpy(enc.with_item_tags(guide.numpy(), batch["source"].numpy(), tags, order))
-        guide = guide.to(dev)
+        guide = batch["guide"].to(dev)
         denoise = lambda x, t: model(x.to(dev), guide, t.to(dev)).to(x.device)  # noqa: E731
         return ddpm_loss(denoise, batch["coords"], scheduler, generator), {}
 

@@ -1,9 +1,7 @@
 """Stage 1, the box denoiser: a pre-LN Transformer over the set of N_max boxes that predicts
 the noise on their 6 coordinates E_c, conditioned by adding MLP(W_g E_g) (the 5-dim one-hot
 of direction and op) to MLP(W_c E_c), plus the timestep embedding. No positional encoding:
-the boxes are a set (training shuffles them). With `item_tags` the guidance also carries each
-slot's item tag (`encoding.item_tags`), so that copies of one item and two items of one kind
-are told apart."""
+the boxes are a set (training shuffles them)."""
 
 from __future__ import annotations
 
@@ -25,15 +23,14 @@ def mlp(inputs: int, width: int) -> nn.Sequential:
 class BoxDenoiser(ModelMixin, ConfigMixin):
     """`n_max` (the set size) and `guidance_histogram` (the training data's (direction, op)
     sets with their counts: [[count, [[direction, op], ...]], ...], sampled for E_g) are
-    part of the saved config, so a trained model carries what sampling needs; `item_tags`
-    (0: none, as saved before the option) is the length of the tag appended to E_g."""
+    part of the saved config, so a trained model carries what sampling needs."""
 
     @register_to_config
     def __init__(self, n_max: int = defaults.N_MAX, width: int = 128, layers: int = 4, heads: int = 4, feedforward: int = 256,
-                 guidance_histogram: list | None = None, item_tags: int = 0):
+                 guidance_histogram: list | None = None):
         super().__init__()
         self.coords_in = mlp(COORDS, width)
-        self.guide_in = mlp(GUIDES + item_tags, width)
+        self.guide_in = mlp(GUIDES, width)
         self.time_proj = Timesteps(width, flip_sin_to_cos=True, downscale_freq_shift=0)
         self.time_in = TimestepEmbedding(width, width)
         layer = nn.TransformerEncoderLayer(width, heads, feedforward, dropout=0.0, activation="gelu",
@@ -43,8 +40,7 @@ class BoxDenoiser(ModelMixin, ConfigMixin):
         self.out = nn.Linear(width, COORDS)
 
     def forward(self, coords: torch.Tensor, guide: torch.Tensor, timestep: torch.Tensor) -> torch.Tensor:
-        """coords (B, N, 6) noisy E_c, guide (B, N, 5 + item_tags), timestep (B,) -> predicted
-        noise (B, N, 6)."""
+        """coords (B, N, 6) noisy E_c, guide (B, N, 5), timestep (B,) -> predicted noise (B, N, 6)."""
         t = self.time_in(self.time_proj(timestep).to(coords.dtype))
         h = self.coords_in(coords) + self.guide_in(guide) + t[:, None, :]
         return self.out(self.norm_out(self.encoder(h)))

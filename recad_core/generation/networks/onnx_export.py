@@ -50,8 +50,7 @@ def _traced(networks: TorchNetworks) -> dict[str, tuple[nn.Module, tuple[torch.T
     latent = (LATENT_CHANNELS, LATENT_SIZE, LATENT_SIZE)
     return {
         "box_denoiser": (networks.box_float64, (torch.randn(2, n, COORDS, generator=g, dtype=torch.float64),
-                                                torch.randn(2, n, GUIDES + networks.item_tags, generator=g,
-                                                            dtype=torch.float64), t)),
+                                                torch.randn(2, n, GUIDES, generator=g, dtype=torch.float64), t)),
         "sketch_denoiser": (networks.sketch_denoiser, (torch.randn(2, 3, *latent, generator=g),
                                                        torch.randn(2, 3, BOX_DIMS, generator=g), t)),
         "vae_decoder": (_Call(networks.vae, decode_values), (torch.randn(2, *latent, generator=g),)),

@@ -44,7 +44,6 @@ class TorchNetworks:
         self.n_max = int(box_denoiser.config.n_max)
         self.latent_scale = float(sketch_denoiser.config.latent_scale)
         self.item_frames = bool(getattr(sketch_denoiser.config, "item_frames", False))
-        self.item_tags = int(getattr(box_denoiser.config, "item_tags", 0))
         self.guidance_histogram = box_denoiser.config.guidance_histogram or []
 
     @classmethod

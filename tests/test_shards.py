@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,9 +45,6 @@ def run_facts(out: Path) -> dict:
 
 def generate_in_own_process(out: Path, *extra: str) -> None:
     """`python -m recad_core generate` on RUN into `out`, in a process of its own, as a user runs it."""
-    import subprocess
-    import sys
-
     done = subprocess.run([sys.executable, "-m", "recad_core", "generate", *RUN, "--out", str(out), *extra],
                           cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]

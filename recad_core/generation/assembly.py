@@ -68,11 +68,12 @@ def take_slots(coords: np.ndarray, guide: np.ndarray, source: list[int], n_given
     (`encoding.copy_groups`), and each new item of a kind takes one of that kind's groups,
     largest first: the first of its slots that `make` builds something of. Fewer groups than
     items give fewer extrusions."""
-    wanted = Counter(enc.guidance_of(guide[source.index(i)]) for i in set(source) if i >= n_given)
+    kinds = enc.slot_kinds(guide).tolist()
+    wanted = Counter(kinds[source.index(i)] for i in set(source) if i >= n_given)
     slots = [slot for slot, i in enumerate(source) if i >= n_given]
     taken = []
     for group in enc.copy_groups(coords[slots], guide[slots], enc.DUPLICATE_TOLERANCE):
-        kind = enc.guidance_of(guide[slots[group[0]]])
+        kind = kinds[slots[group[0]]]
         if wanted[kind] == 0:
             continue
         for slot in (slots[row] for row in group):

@@ -78,16 +78,23 @@ def encode_model(model: CADModel, n_max: int, rng: np.random.Generator) -> dict[
     }
 
 
+def slot_kinds(guide: np.ndarray) -> np.ndarray:
+    """Each slot's (direction, op) as one integer, direction index * 2 + op index, from its
+    E_g (..., 5): the kind `guidance_of` reads, for comparing many slots at once."""
+    return np.argmax(guide[..., :3], axis=-1) * len(OPS) + np.argmax(guide[..., 3:GUIDES], axis=-1)
+
+
 def copy_groups(coords: np.ndarray, guide: np.ndarray, tolerance: float) -> list[list[int]]:
     """Slots grouped as one box and its padding copies: a slot joins the first group whose
     first slot has its direction and op and corners within `tolerance` (max abs coordinate
     difference). Groups come largest first (the boxes most slots agree on), ties in slot order."""
+    kinds = slot_kinds(guide).tolist()
+    near = (np.abs(coords[:, None] - coords[None]).max(axis=-1) <= tolerance).tolist()
     groups: list[list[int]] = []
     for i in range(len(coords)):
         for group in groups:
             j = group[0]
-            if (np.abs(coords[i] - coords[j]).max() <= tolerance and np.argmax(guide[i][:3]) == np.argmax(guide[j][:3])
-                    and np.argmax(guide[i][3:]) == np.argmax(guide[j][3:])):
+            if near[i][j] and kinds[i] == kinds[j]:
                 group.append(i)
                 break
         else:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from trimesh.exchange.stl import load_stl
 
 from ..part.model import CADModel
 from .mesh_export import MESH_READ_ERRORS, encode_mesh, to_trimesh
@@ -43,7 +44,13 @@ class Checked:
 
 def read_mesh(data: bytes, fmt: str) -> trimesh.Trimesh:
     """Mesh file bytes as a welded trimesh (STL stores triangle soup; coincident corners are
-    welded back as every mesh tool does). Raises the readers' own errors."""
+    welded back as every mesh tool does). Raises the readers' own errors.
+
+    STL, the format every generated candidate is checked through, is read by trimesh's STL
+    reader straight into a processed (welded) Trimesh: the same arrays `trimesh.load` gives,
+    without the scene it wraps them in and unwraps (a third of a check's time)."""
+    if fmt == "stl":
+        return trimesh.Trimesh(**load_stl(io.BytesIO(data)))
     mesh = trimesh.load(io.BytesIO(data), file_type=fmt, force="mesh")
     mesh.merge_vertices()
     return mesh

@@ -92,7 +92,7 @@ def pull_together(x0: np.ndarray, unions: np.ndarray, movable: np.ndarray, *, st
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     d_lo, d_hi = np.zeros_like(lo), np.zeros_like(hi)
     bridged = False
-    for s in range(x0.shape[0]):
+    for s in np.flatnonzero(unions.sum(axis=1) > 1):  # one union slot or none: nothing to bridge
         for i, j in _bridges(lo[s], hi[s], unions[s], margin):
             bridged = True
             gap = np.maximum(lo[s, i], lo[s, j]) - np.minimum(hi[s, i], hi[s, j])

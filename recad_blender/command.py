@@ -30,7 +30,7 @@ from .preferences import settings as read_settings
 
 log = logging.getLogger("recad")
 #: The options whose defaults are the preferences' values (the model: their Model or Weights).
-PREFERRED = ("steps", "mode", "allow_pieces", "device", "model")
+PREFERRED = ("steps", "box_steps", "mode", "allow_pieces", "device", "model")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -122,7 +122,8 @@ def generate(args: argparse.Namespace) -> dict:
     summary = {"command": "generate", "count": args.count, "shard": str(args.shard), "made": len(outcome.results),
                "dropped": dict(outcome.dropped), "from_boxes": from_boxes, "format": args.format,
                "seed": args.seed, "weights": chosen.weights or f"bundled:{chosen.model}",
-               "steps": chosen.steps, "sampler": chosen.sampler, "mode": chosen.mode, "device": chosen.device,
+               "steps": chosen.steps, "box_steps": chosen.box_steps, "sampler": chosen.sampler, "mode": chosen.mode,
+               "device": chosen.device,
                "allow_pieces": chosen.allow_pieces, "max_candidates": chosen.max_candidates,
                "connect": chosen.connect, "align": chosen.align, "generate_seconds": round(seconds, 3),
                "files": files,

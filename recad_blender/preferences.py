@@ -1,5 +1,5 @@
-"""Add-on preferences (model, device, backend, sampling steps, sketch mode, weights, pieces) and the settings
-every RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
+"""Add-on preferences (model, device, backend, sketch and box sampling steps, sketch mode, weights, pieces)
+and the settings every RECAD action reads from them. The sampling defaults are the core's (`recad_core.defaults`),
 the same the command line uses."""
 
 
@@ -46,6 +46,7 @@ class Settings:
     device: str = defaults.DEVICE
     backend: str = defaults.BACKEND
     steps: int = defaults.STEPS
+    box_steps: int = defaults.BOX_STEPS
     mode: str = defaults.MODE
     weights: str = ""  # empty: the bundled `model`
     paint_resolution: int = PAINT_RESOLUTION
@@ -66,8 +67,12 @@ class RecadPreferences(bpy.types.AddonPreferences):
                          description="Where the model runs")
     backend: EnumProperty(name="Backend", items=BACKENDS, default=defaults.BACKEND.upper(),
                           description="What runs the model's networks (the same parts either way)")
-    steps: IntProperty(name="Sampling steps", default=defaults.STEPS, min=2, max=1000,
-                       description="Sampling steps per stage: fewer is faster, more is closer to the trained model")
+    steps: IntProperty(name="Sketch sampling steps", default=defaults.STEPS, min=2, max=1000,
+                       description="Sampling steps of the sketches: fewer is faster, more is closer to the trained "
+                                   "model")
+    box_steps: IntProperty(name="Box sampling steps", default=defaults.BOX_STEPS, min=2, max=1000,
+                           description="Sampling steps of the boxes, where a part's layout is generated (not in "
+                                       "Generate from Boxes): fewer is faster, more is closer to real layouts")
     sketch_mode: EnumProperty(name="Sketch mode", items=SKETCH_MODES, default=defaults.MODE.upper(),
                               description="Where a generated sketch's curves come from")
     weights_path: StringProperty(name="Weights", subtype="DIR_PATH", default="",
@@ -100,6 +105,7 @@ class RecadPreferences(bpy.types.AddonPreferences):
         layout.prop(self, "device")
         layout.prop(self, "backend")
         layout.prop(self, "steps")
+        layout.prop(self, "box_steps")
         layout.prop(self, "sketch_mode")
         layout.prop(self, "weights_path")
         layout.prop(self, "paint_resolution")
@@ -115,6 +121,6 @@ def settings(context=None) -> Settings:
     if prefs is None:
         return Settings()
     return Settings(model=prefs.model, device=prefs.device.lower(), backend=prefs.backend.lower(), steps=prefs.steps,
-                    mode=prefs.sketch_mode.lower(),
+                    box_steps=prefs.box_steps, mode=prefs.sketch_mode.lower(),
                     weights=bpy.path.abspath(prefs.weights_path) if prefs.weights_path else "",
                     paint_resolution=prefs.paint_resolution, threads=prefs.threads, allow_pieces=prefs.allow_pieces)

@@ -7,6 +7,10 @@ from __future__ import annotations
 #: PNDM at 10 steps matched PNDM at 25 within its run-to-run spread on the Fusion 360
 #: validation split, at twice the speed (`recad bench samplers`, docs/benchmarks.md#samplers).
 STEPS = 10
+#: The box stage's own steps: it is a small share of the time, and at 10 steps its layouts
+#: were measurably further from real ones than at BOX_STEPS (docs/results.md, "Box sampling
+#: steps").
+BOX_STEPS = 30
 SAMPLER = "pndm"
 MODE = "retrieval"
 BATCH_SIZE = 256

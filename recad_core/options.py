@@ -96,9 +96,11 @@ class Sampling:
     in contour mode, the decoded rasters of near training latents), and with `allow_pieces`
     leaves out the sampled extrusions that keep it in pieces. `align` (0 to 1) is how far
     a sampled box's centre may be from a larger box's axis to be moved onto it
-    (`align.align_axes`; 0: never)."""
+    (`align.align_axes`; 0: never). `steps` are the sketch stage's, `box_steps` the box
+    stage's (a layout's given boxes are not sampled)."""
 
     steps: int = defaults.STEPS
+    box_steps: int = defaults.BOX_STEPS
     sampler: Sampler = Sampler(defaults.SAMPLER)
     mode: Mode = Mode(defaults.MODE)
     guidance: Guidance | None = None
@@ -111,6 +113,7 @@ class Sampling:
 
     def __post_init__(self) -> None:
         _positive(self.steps, "the number of sampling steps")
+        _positive(self.box_steps, "the number of box sampling steps")
         _positive(self.batch_size, "the batch size")
         _positive(self.max_candidates, "the number of candidates per model")
         if isinstance(self.connect, bool) or not isinstance(self.connect, (int, float)) or not 0 <= self.connect <= 1:

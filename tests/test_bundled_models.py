@@ -22,7 +22,7 @@ from helpers import box, full_sketch, model_of
 
 SHARED_LICENCE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "fusion360_build123d" / "LICENSE.md"
 #: One model, two steps, meshes left out: the real bundled model, quickly.
-QUICK = ("--count", "1", "--steps", "2", "--format", "json")
+QUICK = ("--count", "1", "--steps", "2", "--box-steps", "2", "--format", "json")
 
 
 def run(capsys: pytest.CaptureFixture, *argv: str | Path) -> tuple[int, str, str]:

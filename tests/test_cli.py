@@ -308,11 +308,12 @@ def test_help_texts_state_the_defaults_they_use(capsys) -> None:
     for argv in (["generate"], ["evaluate"], ["train"], ["bench", "generate"], ["interpolate"], ["preview"]):
         assert main([*argv, "--help"]) == 0
         texts[" ".join(argv)] = " ".join(capsys.readouterr().out.split())
-    assert f"sampling steps ({defaults.STEPS})" in texts["generate"]
+    assert f"sketch sampling steps ({defaults.STEPS})" in texts["generate"]
+    assert f"box sampling steps (none for --boxes: the boxes are given) ({defaults.BOX_STEPS})" in texts["generate"]
     assert f"models per batch ({defaults.BATCH_SIZE})" in texts["generate"]
     assert f"({defaults.SAMPLER})" in texts["generate"] and f"({defaults.MODE})" in texts["generate"]
     assert f"torch on CUDA ({defaults.BACKEND})" in texts["generate"]
-    assert f"--generate: sampling steps ({defaults.STEPS})" in texts["evaluate"]
+    assert f"--generate: sketch sampling steps ({defaults.STEPS})" in texts["evaluate"]
     assert f"references per run ({defaults.EVAL_N_REF})" in texts["evaluate"]
     assert "vae " + str(defaults.TRAIN_STEPS["vae"]) in texts["train"]
     assert f"({','.join(map(str, defaults.BENCH_STEPS))})" in texts["bench generate"]

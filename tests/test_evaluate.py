@@ -251,12 +251,13 @@ def test_recad_evaluate_can_generate_the_models_it_evaluates(tmp_path, parts):
     for i, m in enumerate(parts[:6]):
         save(m, ref / f"{i}.recad.json")
     gen, out = tmp_path / "gen", tmp_path / "eval.json"
-    code = main(["evaluate", "--generate", "4", "--steps", "1", "--generate-out", str(gen), "--reference", str(ref),
+    code = main(["evaluate", "--generate", "4", "--steps", "1", "--box-steps", "2", "--generate-out", str(gen),
+                 "--reference", str(ref),
                  "--points", "100", "--runs", "1", "--brep-limit", "2", "--json", str(out)])
     assert code == 0
     summary = json.loads((gen / "summary.json").read_text())
     row = json.loads(out.read_text())["tables"][0]["rows"][0]
-    assert row["method"] == f"RECAD {defaults.MODEL} (retrieval, 1 steps)" and row["models"] == 4
+    assert row["method"] == f"RECAD {defaults.MODEL} (retrieval, 1 steps, 2 box steps)" and row["models"] == 4
     # the B-rep check looked at the first two models only (when OCP is there to look)
     assert row["Valid_brep_checked"] == (None if ocp_problem() else 2)
     c = summary["candidates"]

@@ -34,7 +34,7 @@ from helpers import full_sketch
 
 HISTOGRAM = [[3, [["z", "union"]]], [2, [["z", "union"], ["x", "subtract"]]]]
 #: Fast settings for every run: two sampling steps, several batches.
-FAST = ("--steps", "2", "--batch-size", "4")
+FAST = ("--steps", "2", "--box-steps", "2", "--batch-size", "4")
 
 
 def run(capsys: pytest.CaptureFixture, *argv: str | Path) -> tuple[int, str, str]:
@@ -121,7 +121,7 @@ def test_generate_writes_valid_models_meshes_and_summary(capsys, weights: Path, 
         assert read_back((out / f"{i}.stl").read_bytes(), "stl")[1] is None
     # a model kept at its first candidate is the one RecadPipeline.generate makes for the whole count
     pipeline = RecadPipeline.from_pretrained(weights)
-    direct = pipeline.generate(count=12, seed=11, sampling=Sampling(steps=2, batch_size=4))
+    direct = pipeline.generate(count=12, seed=11, sampling=Sampling(steps=2, box_steps=2, batch_size=4))
     first = [i for i in valid if load(out / f"{i}.recad.json").provenance["candidate"] == 0]
     assert first
     for i in first:
@@ -524,7 +524,7 @@ def test_a_layout_of_separate_groups_may_give_pieces_and_says_why(capsys, weight
 
 def test_generate_gives_each_candidate_its_own_noise_and_the_same_outcome_again(weights: Path) -> None:
     pipeline = RecadPipeline.from_pretrained(weights)
-    sampling = Sampling(steps=2, batch_size=4, max_candidates=3)
+    sampling = Sampling(steps=2, box_steps=2, batch_size=4, max_candidates=3)
     seen: list[str] = []
 
     def judge(generated):  # every candidate is turned away, so every round is the whole batch, in order

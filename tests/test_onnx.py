@@ -192,7 +192,7 @@ def test_auto_is_onnx_on_the_cpu_and_torch_on_cuda() -> None:
 
 
 def test_the_command_line_says_which_backend_sampled(capsys, tmp_path: Path) -> None:
-    quick = ["--count", "1", "--steps", "2", "--format", "json"]
+    quick = ["--count", "1", "--steps", "2", "--box-steps", "2", "--format", "json"]
     for backend in ("onnx", "torch"):
         assert main(["generate", "--backend", backend, "--out", str(tmp_path / backend), *quick]) == 0
         assert json.loads((tmp_path / backend / "summary.json").read_text())["options"]["backend"] == backend
@@ -271,7 +271,7 @@ class NoTorch(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, NoTorch())
 from recad_core.cli import main
-status = main(["generate", "--backend", "onnx", "--count", "2", "--steps", "2", "--format", "json",
+status = main(["generate", "--backend", "onnx", "--count", "2", "--steps", "2", "--box-steps", "2", "--format", "json",
                "--out", sys.argv[1]])
 print(status, "torch" in sys.modules, "diffusers" in sys.modules)
 """

@@ -13,7 +13,8 @@ from recad_core.cli import build_parser
 from recad_core.errors import ValidationError
 from recad_core.options import Mode, Sampling, parse_guidance, sampling_of
 
-CHANGED = Sampling(steps=7, sampler="ddim", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
+CHANGED = Sampling(steps=7, box_steps=13, sampler="ddim", mode="contour",
+                   guidance=parse_guidance("z:union,x:subtract"),
                    batch_size=3, device="cuda", allow_pieces=True, max_candidates=2, connect=0.5)
 
 
@@ -48,8 +49,9 @@ def test_sampling_of_reads_the_fields_a_source_holds_and_given_ones_win():
 
 
 def test_recad_generate_parses_every_sampling_field():
-    args = build_parser().parse_args(["generate", "--out", "x", "--steps", "7", "--sampler", "ddim", "--mode",
-                                      "contour", "--guidance", "z:union,x:subtract", "--batch-size", "3",
+    args = build_parser().parse_args(["generate", "--out", "x", "--steps", "7", "--box-steps", "13", "--sampler",
+                                      "ddim", "--mode", "contour", "--guidance", "z:union,x:subtract",
+                                      "--batch-size", "3",
                                       "--allow-pieces", "--max-candidates", "2", "--connect", "0.5"])
     assert sampling_of(args) == Sampling(**{**{f.name: getattr(CHANGED, f.name) for f in fields(Sampling)},
                                             "device": "cpu"})

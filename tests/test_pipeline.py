@@ -105,7 +105,7 @@ def test_save_and_load_round_trip_bit_exactly(pipeline, tmp_path):
         for name in mine:
             assert torch.equal(mine[name], theirs[name]), name
     assert np.array_equal(pipeline.retrieval.latents, again.retrieval.latents)
-    fast = Sampling(steps=2)
+    fast = Sampling(steps=2, box_steps=2)
     first = [outcome(d) for d in pipeline.generate(count=3, seed=2, sampling=fast)]
     assert any(d.model for d in pipeline.generate(count=3, seed=2, sampling=fast))
     assert first == [outcome(d) for d in again.generate(count=3, seed=2, sampling=fast)]
@@ -128,9 +128,9 @@ def test_a_missing_or_truncated_weights_file_is_a_clear_error(pipeline, tmp_path
 
 
 def test_a_model_does_not_depend_on_the_batch_it_shares(pipeline):
-    together = pipeline.generate(count=4, seed=5, sampling=Sampling(steps=2, batch_size=4))
+    together = pipeline.generate(count=4, seed=5, sampling=Sampling(steps=2, box_steps=2, batch_size=4))
     for i, a in enumerate(together):
-        b = pipeline.generate(count=1, seed=5, sampling=Sampling(steps=2), start=i)[0]
+        b = pipeline.generate(count=1, seed=5, sampling=Sampling(steps=2, box_steps=2), start=i)[0]
         assert a.candidate.reason == b.candidate.reason
         assert (a.model is None) == (b.model is None)
         if a.model is not None:  # same model up to float rounding of a batched forward pass
@@ -186,7 +186,8 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
     drawn = [pipeline._guidance_set(np.random.default_rng(i), exactly=2) for i in range(20)]
     assert {tuple(d) for d in drawn} == {((Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)),
                                          ((Direction.Y, Op.UNION), (Direction.Y, Op.UNION))}
-    assert len(pipeline.generate(count=3, seed=2, sampling=Sampling(steps=2), conditioning=Conditioning(extrusions=2))) == 3
+    assert len(pipeline.generate(count=3, seed=2, sampling=Sampling(steps=2, box_steps=2),
+                                 conditioning=Conditioning(extrusions=2))) == 3
     with pytest.raises(ValidationError, match="exactly 3"):
         pipeline.generate(count=1, conditioning=Conditioning(extrusions=3))
     with pytest.raises(ValidationError, match="1 to 4"):
@@ -196,16 +197,18 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
 # --- options as values -------------------------------------------------------------------
 
 def test_sampling_options_round_trip_and_refuse_bad_values():
-    sampling = Sampling(steps=7, sampler="ddpm", mode="contour", guidance=parse_guidance("z:union,x:subtract"),
-                        batch_size=3, allow_pieces=True, max_candidates=2, connect=0.5, align=0.05)
+    sampling = Sampling(steps=7, box_steps=9, sampler="ddpm", mode="contour",
+                        guidance=parse_guidance("z:union,x:subtract"), batch_size=3, allow_pieces=True,
+                        max_candidates=2, connect=0.5, align=0.05)
     assert sampling.sampler is Sampler.DDPM and sampling.mode is Mode.CONTOUR
     data = sampling.to_dict()
-    assert data == {"steps": 7, "sampler": "ddpm", "mode": "contour", "guidance": "z:union,x:subtract",
-                    "batch_size": 3, "device": "cpu", "allow_pieces": True, "max_candidates": 2, "connect": 0.5,
-                    "align": 0.05}
+    assert data == {"steps": 7, "box_steps": 9, "sampler": "ddpm", "mode": "contour",
+                    "guidance": "z:union,x:subtract", "batch_size": 3, "device": "cpu", "allow_pieces": True,
+                    "max_candidates": 2, "connect": 0.5, "align": 0.05}
     assert Sampling.from_dict(json.loads(json.dumps(data))) == sampling
     assert Sampling.from_dict({}) == Sampling()
-    for bad in ({"steps": 0}, {"steps": "5"}, {"sampler": "euler"}, {"mode": "vector"}, {"batch_size": -1},
+    for bad in ({"steps": 0}, {"steps": "5"}, {"box_steps": 0}, {"box_steps": 2.5}, {"sampler": "euler"},
+                {"mode": "vector"}, {"batch_size": -1},
                 {"guidance": "x:subtract"}, {"guidance": 3}, {"allow_pieces": "yes"}, {"max_candidates": 0},
                 {"connect": 1.5}, {"connect": -0.1}, {"connect": "1"}, {"connect": True}, {"align": -0.01},
                 {"align": 2}, {"align": False}):
@@ -252,7 +255,7 @@ def test_a_saved_pipeline_has_an_index_and_its_noise_schedule(pipeline, tmp_path
     (tmp_path / "p" / "scheduler" / "scheduler_config.json").write_text(json.dumps(config))
     other = RecadPipeline.from_pretrained(tmp_path / "p")
     assert other.schedule.config["beta_schedule"] == "linear"
-    fast = Sampling(steps=2, mode="contour")
+    fast = Sampling(steps=2, box_steps=2, mode="contour")
     assert ([outcome(d) for d in other.generate(count=4, seed=1, sampling=fast)]
             != [outcome(d) for d in pipeline.generate(count=4, seed=1, sampling=fast)])
 
@@ -324,7 +327,7 @@ def test_connected_sampling_lays_out_union_boxes_that_hold_together(pipeline):
 
     def union_group_counts(connect: float) -> set[int]:
         rngs = [np.random.default_rng(b) for b in range(8)]
-        coords = apart._sample_coords(guide, sources, Sampling(steps=5, connect=connect), rngs)
+        coords = apart._sample_coords(guide, sources, Sampling(steps=5, box_steps=5, connect=connect), rngs)
         return {len(union_groups([enc.decode_box(c, g, 1e-3) for c, g in zip(coords[b], guide[b])]))
                 for b in range(8)}
 
@@ -340,6 +343,15 @@ def _slots(*boxes_and_kinds):
 
 PLATE, BOSS, RIB = ((-1, -1, -1), (1, 1, -0.5)), ((-0.2, -0.2, -0.5), (0.2, 0.2, 0.5)), ((-1, -0.1, -0.5), (1, 0.1, 0))
 Z_UNION, X_SUBTRACT = (Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)
+
+
+def test_every_direction_and_op_has_its_own_slot_kind():
+    kinds = [(d, o) for d in enc.DIRECTIONS for o in enc.OPS]
+    guide = np.stack([enc.guidance_vector(d, o) for d, o in kinds])
+    numbers = enc.slot_kinds(guide).tolist()
+    assert len(set(numbers)) == len(kinds)
+    assert enc.slot_kinds(guide[None]).tolist() == [numbers]  # batched: the same per slot
+    assert {n: enc.guidance_of(g) for n, g in zip(numbers, guide)} == dict(zip(numbers, kinds))
 
 
 def test_two_items_of_one_kind_take_two_different_boxes_even_where_their_first_slots_are_copies():
@@ -383,7 +395,7 @@ def test_an_item_frames_pipeline_samples_the_sketches_of_the_extrusions_only(pip
     sketch_eps = items.networks.sketch_eps
     items.networks.sketch_eps = lambda x, b, t: seen.update({x.shape[1]: x.shape[0]}) or sketch_eps(x, b, t)
     guidance = [(Direction.Z, Op.UNION), (Direction.X, Op.SUBTRACT)]
-    drawn = items.generate(count=6, seed=1, sampling=Sampling(steps=2, guidance=guidance))
+    drawn = items.generate(count=6, seed=1, sampling=Sampling(steps=2, box_steps=2, guidance=guidance))
     assert sum(seen.values()) == 6 and max(seen) <= 2
     built = [d.model for d in drawn if d.model is not None]
     assert built and all(len(m.extrusions) <= 2 for m in built)
@@ -412,7 +424,8 @@ def test_a_one_extrusion_part_in_pieces_takes_a_near_sketch_that_holds_it_togeth
     database = RecadPipeline(pipeline.networks, retrieval, schedule=pipeline.schedule)
     guidance = parse_guidance("z:union")
     for connect, pieces, near in ((0.0, 2, None), (1.0, 1, [0])):
-        made = [g.model for g in database.generate(count=6, sampling=Sampling(steps=2, guidance=guidance, connect=connect))
+        made = [g.model for g in database.generate(count=6, sampling=Sampling(steps=2, box_steps=2, guidance=guidance,
+                                                                              connect=connect))
                 if g.model is not None]
         assert made and {piece_count(build_solid(m).manifold) for m in made} == {pieces}
         assert {str(m.provenance.get("near_sketches")) for m in made} == {str(near)}  # which sketch was swapped

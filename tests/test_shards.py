@@ -16,7 +16,7 @@ from recad_core.cli import main
 
 #: 22 models in 6 batches of 4 (the last of 2); with one candidate each, models 2, 3 and 11 of
 #: seed 0 get no part, so failures and the candidates' records are merged too.
-RUN = ("--model", "procedural", "--count", "22", "--seed", "0", "--steps", "2", "--batch-size", "4",
+RUN = ("--model", "procedural", "--count", "22", "--seed", "0", "--steps", "2", "--box-steps", "2", "--batch-size", "4",
        "--max-candidates", "1")
 #: What differs between two runs of the same options, and so is the one file no two runs share.
 RUN_FACTS = "run.json"

@@ -352,7 +352,7 @@ def test_the_stages_together_make_a_pipeline_folder_that_loads(data_dir: Path, v
     for backend in ("onnx", "torch"):
         pipeline = RecadPipeline.from_pretrained(out, backend=backend)
         assert np.array_equal(pipeline.schedule.alphas_cumprod, train_scheduler().alphas_cumprod.numpy())
-        assert len(pipeline.generate(count=2, sampling=Sampling(steps=2))) == 2
+        assert len(pipeline.generate(count=2, sampling=Sampling(steps=2, box_steps=2))) == 2
 
 
 def test_the_bundled_recipe_is_recad_train_s_defaults() -> None:

@@ -116,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
                      sampling=sampling_of(args), progress=False)
         allowed = ", pieces allowed" if args.allow_pieces else ""
         model = args.weights or args.model or defaults.MODEL
-        methods.append(ev.load_set(out, f"RECAD {model} ({args.mode}, {args.steps} steps{allowed})", **brep))
+        name = f"RECAD {model} ({args.mode}, {args.steps} steps, {args.box_steps} box steps{allowed})"
+        methods.append(ev.load_set(out, name, **brep))
     references = [ev.load_set(folder, name) for name, folder in args.reference]
     empty = [r.name for r in references if r.valid == 0]
     if empty:

@@ -143,7 +143,7 @@ def add_model_options(p: argparse.ArgumentParser, *, elsewhere: DefaultsFrom = C
 
 def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
                          elsewhere: DefaultsFrom = CORE_DEFAULTS) -> None:
-    """--steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates, --connect and --align,
+    """--steps, --box-steps, --sampler, --mode, --batch-size, --allow-pieces, --max-candidates, --connect and --align,
     each named as the `options.Sampling` field it sets (`options.sampling_of` reads them);
     `prefix` starts their help (e.g. "--generate: ")."""
 
@@ -152,7 +152,9 @@ def add_sampling_options(p: argparse.ArgumentParser, *, prefix: str = "",
         p.add_argument(flag, default=elsewhere.default(dest, value),
                        help=f"{prefix}{help}{elsewhere.shown(dest, value)}", **kwargs)
 
-    option("--steps", defaults.STEPS, "sampling steps", type=positive_int, metavar="K")
+    option("--steps", defaults.STEPS, "sketch sampling steps", type=positive_int, metavar="K")
+    option("--box-steps", defaults.BOX_STEPS, "box sampling steps (none for --boxes: the boxes are given)",
+           type=positive_int, metavar="K")
     option("--sampler", defaults.SAMPLER, "the sampler (each is diffusers' scheduler of that name, step for step)",
            choices=[s.value for s in Sampler])
     option("--mode", defaults.MODE, "sketches from the nearest training sketch's curves, or the decoded raster's "

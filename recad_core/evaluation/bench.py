@@ -123,7 +123,8 @@ def _timed_draw(pipeline, count: int, seed: int, sampling: Sampling) -> tuple[di
     def rate(s: float) -> float | None:
         return count / s if s > 0 else None
 
-    row = {"steps": sampling.steps, "count": count, "made": sum(d.verdict.accepted for d in drawn),
+    row = {"steps": sampling.steps, "box_steps": sampling.box_steps, "count": count,
+           "made": sum(d.verdict.accepted for d in drawn),
            "raw": (valid, candidates), "valid_share": valid / candidates, "candidates_per_model": candidates / count,
            "seconds": seconds, "wall_seconds": wall, "models_per_s": rate(wall),
            "cpu_seconds": cpu, "models_per_cpu_s": rate(cpu),  # what a busy machine's wall clock hides
@@ -147,7 +148,8 @@ def bench_generate(pipeline, *, count: int = defaults.BENCH_GENERATE_COUNT, seed
 
 def format_bench_generate(result: dict) -> str:
     d = result["default"]
-    lines = [f"recad generate: {result['count']} models, {result['sampler'].upper()} {d['steps']} steps, "
+    lines = [f"recad generate: {result['count']} models, {result['sampler'].upper()} {d['steps']} steps "
+             f"({d['box_steps']} for the boxes), "
              f"{result['mode']}, batch {result['batch_size']}, "
              f"{'pieces allowed' if result['allow_pieces'] else 'one-piece rule'}",
              f"{'stage':<20}{'seconds':>9}{'models/s':>11}"]

@@ -256,7 +256,7 @@ class RecadPipeline:
             return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
 
         coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler,
-                        steps=sampling.steps, schedule=self.schedule, known=known, known_mask=mask)
+                        steps=sampling.box_steps, schedule=self.schedule, known=known, known_mask=mask)
         if sampling.align > 0:
             coords = align_axes(coords, guide, movable, sampling.align)
         if sampling.connect == 0:

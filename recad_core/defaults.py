@@ -7,9 +7,9 @@ from __future__ import annotations
 #: PNDM at 10 steps matched PNDM at 25 within its run-to-run spread on the Fusion 360
 #: validation split, at twice the speed (`recad bench samplers`, docs/benchmarks.md#samplers).
 STEPS = 10
-#: The box stage's own steps: it is a small share of the time, and at 10 steps its layouts
-#: were measurably further from real ones than at BOX_STEPS (docs/results.md, "Box sampling
-#: steps").
+#: The box stage's own steps: at 10 its layouts were measurably further from real ones than at
+#: 30, which takes about 15% longer per part from noise than 10 (docs/results.md#box-sampling-steps,
+#: docs/benchmarks.md#generation).
 BOX_STEPS = 30
 SAMPLER = "pndm"
 MODE = "retrieval"

@@ -14,7 +14,7 @@ import pytest
 torch = pytest.importorskip("torch", reason="needs the torch extra (pip install 'recad[torch]')")
 import trimesh
 
-from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization
+from recad_core import CADModel, Extrusion, ExtrusionBox, Normalization, defaults
 from recad_core.batch.generate import run_generate
 from recad_core.cli import main
 from recad_core.generation.networks.box_denoiser import BoxDenoiser
@@ -393,6 +393,15 @@ def test_resume_compares_the_stored_options(capsys, weights: Path, tmp_path: Pat
                      "--guidance", "z:union", "--resume")
     assert_usage_error(rc, err)
     assert "cannot resume" in err and "sampler" in err and "delete" in err
+    # a run from before --box-steps sampled its boxes with its steps: resuming it needs those
+    (out / ".progress.json").write_text(json.dumps({"options": {k: v for k, v in stored.items() if k != "box_steps"},
+                                                    "failed": {}}))
+    rc, _, err = run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights,
+                     "--steps", 2, "--batch-size", 4, "--guidance", "z:union", "--resume")
+    assert_usage_error(rc, err)
+    assert f"box_steps 2 -> {defaults.BOX_STEPS}" in err
+    assert run(capsys, "generate", "--count", 4, "--seed", 1, "--out", out, "--weights", weights, *FAST,
+               "--guidance", "z:union", "--resume")[0] == 0
 
 
 def test_a_number_of_extrusions_only(capsys, weights: Path, tmp_path: Path) -> None:

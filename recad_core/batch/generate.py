@@ -120,6 +120,8 @@ def _stored_options(path: Path, stored) -> dict:
     they would refuse is caught here)."""
     if not isinstance(stored, dict):
         raise RecadFileError(f"{path}: \"options\" is not an object")
+    if "box_steps" not in stored and "steps" in stored:  # written before --box-steps: the boxes took the steps
+        stored = {**stored, "box_steps": stored["steps"]}
     try:
         sampling, conditioning = Sampling.from_dict(stored), Conditioning.from_dict(stored)
     except ValidationError as exc:

@@ -24,6 +24,9 @@ def finite_float(value) -> float | None:
 
 def finite_floats(value, count: int) -> tuple[float, ...] | None:
     """`value` as exactly `count` finite floats, or None when it is not that."""
+    if type(value) in (list, tuple) and len(value) == count and all(
+            type(v) is float and math.isfinite(v) for v in value):
+        return tuple(value)  # what parsed JSON mostly holds, checked without the general path
     if isinstance(value, (str, bytes, dict)):
         return None
     try:

@@ -42,10 +42,6 @@ _ANGLE_SLACK = 1e-9
 
 
 def _pt(p, name: str) -> Point:
-    if type(p) in (list, tuple) and len(p) == 2:  # the common case, as JSON gives it, checked directly
-        x, y = p
-        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
-            return x, y
     xy = finite_floats(p, 2)
     if xy is None:
         raise ValidationError(f"{name} must be a 2D point of finite numbers, got {p!r:.60}")

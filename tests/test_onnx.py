@@ -28,7 +28,7 @@ from recad_core.generation.networks import box_float64
 from recad_core.generation.networks.onnx_export import export_onnx, graph_bytes
 from recad_core.generation.networks.sketch_vae import decode_values
 from recad_core.generation.networks.torch_networks import TorchNetworks
-from recad_core.generation.onnx_networks import GRAPHS, OnnxNetworks, export_command, index_entry, sha256
+from recad_core.generation.onnx_networks import BOX_SETS_PER_RUN, GRAPHS, OnnxNetworks, export_command, index_entry, sha256
 from recad_core.generation.pipeline import INDEX_FILE, NETWORKS, RecadPipeline, read_index
 from recad_core.options import Conditioning, Sampling
 
@@ -98,6 +98,13 @@ def test_the_box_denoiser_s_predictions_are_the_same_float32_numbers_on_both_bac
     assert np.abs(float32 - b).max() <= 1e-4
 
 
+def test_a_batch_of_more_box_sets_than_one_run_takes_gives_each_set_its_own_numbers(both) -> None:
+    onnx, _ = both
+    x, guide, t = random_inputs(2 * BOX_SETS_PER_RUN + 3, onnx.n_max, np.random.default_rng(5))["box_denoiser"]
+    alone = np.concatenate([onnx.box_eps(x[i:i + 1], guide[i:i + 1], t[i:i + 1]) for i in range(len(x))])
+    assert np.array_equal(onnx.box_eps(x, guide, t), alone)
+
+
 def test_a_float32_box_graph_exported_before_the_float64_ones_still_runs(copied: Path) -> None:
     nets = RecadPipeline.from_pretrained(copied, backend="torch").networks
     g = torch.Generator().manual_seed(0)
@@ -114,12 +121,12 @@ def test_a_float32_box_graph_exported_before_the_float64_ones_still_runs(copied:
     assert np.abs(onnx.box_eps(x, guide, t) - nets.box_eps(x, guide, t)).max() <= 1e-4
 
 
-def test_erf_without_erf_is_erf_to_float64_precision() -> None:
+def test_erf_without_erf_is_erf_far_below_float32_rounding() -> None:
     z = np.linspace(-10, 10, 400_001)
     exact = np.array([math.erf(v) for v in z])
-    assert np.abs(box_float64.erf(torch.as_tensor(z)).numpy() - exact).max() <= 4e-15
+    assert np.abs(box_float64.erf(torch.as_tensor(z)).numpy() - exact).max() <= 1e-10
     x = torch.linspace(-20, 20, 100_001, dtype=torch.float64)
-    assert torch.allclose(box_float64.Gelu()(x), torch.nn.functional.gelu(x), rtol=0, atol=4e-15)
+    assert torch.allclose(box_float64.Gelu()(x), torch.nn.functional.gelu(x), rtol=0, atol=1e-11)
 
 
 def test_the_float64_sinusoid_is_diffusers_timestep_embedding() -> None:

@@ -62,6 +62,13 @@ GRAPHS = {
 }
 
 
+#: The box denoiser runs a batch in runs of at most this many sets: its GELU is dozens of
+#: elementwise float64 passes (`networks.box_float64`), which go faster on activations that
+#: stay in a core's cache. Runs of 128 took 4% less time than runs of 256, and runs of 64 no
+#: less than 128 (two processes side by side, 2026-12-25, docs/benchmarks.md).
+BOX_SETS_PER_RUN = 128
+
+
 def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
@@ -187,7 +194,10 @@ class OnnxNetworks:
         return self.sessions[name].run([graph.output], feeds)[0].astype(np.float32, copy=False)
 
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return self._run("box_denoiser", x, guide, t)
+        """In runs of at most `BOX_SETS_PER_RUN` sets (each set's noise is computed on its own,
+        so the numbers are the same as in one run)."""
+        return np.concatenate([self._run("box_denoiser", x[i:i + BOX_SETS_PER_RUN], guide[i:i + BOX_SETS_PER_RUN],
+                                         t[i:i + BOX_SETS_PER_RUN]) for i in range(0, len(x), BOX_SETS_PER_RUN)])
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
         return self._run("sketch_denoiser", x, boxes, t)

@@ -21,27 +21,29 @@ from torch import nn
 #: erf(z) for z >= ERF_TOP is 1 in float64 (erfc(6) is 2e-17).
 ERF_TOP = 6.0
 _T_LOW = 2.0 / (2.0 + ERF_TOP)
-#: erfcx(z) = exp(z^2) erfc(z) on [0, ERF_TOP] as a polynomial in s, where t = 2 / (2 + z)
-#: maps [0, ERF_TOP] onto [_T_LOW, 1] and s maps that onto [-1, 1]; lowest degree first. A
-#: least-squares Chebyshev fit of degree 20 (numpy.polynomial.chebyshev.chebfit on 400,001
+#: s = t * _S_SCALE + _S_SHIFT maps t = 2 / (2 + z), which is in [_T_LOW, 1] for z in
+#: [0, ERF_TOP], onto [-1, 1].
+_S_SCALE, _S_SHIFT = 2.0 / (1.0 - _T_LOW), -(1.0 + _T_LOW) / (1.0 - _T_LOW)
+#: erfcx(z) = exp(z^2) erfc(z) on [0, ERF_TOP] as a polynomial in s; lowest degree first. A
+#: least-squares Chebyshev fit of degree 12 (numpy.polynomial.chebyshev.chebfit on 400,001
 #: evenly spaced z, reference math.erfc), converted to powers of s: erf = 1 - exp(-z^2) erfcx
-#: is then within 4e-15 of math.erf everywhere (tests/test_onnx.py checks it).
+#: is then within 1e-10 of math.erf everywhere (tests/test_onnx.py checks it), 700 times
+#: finer than float32's rounding at 1, the precision the network was trained in. Degree 20
+#: would reach float64's 4e-15, at two thirds more of the box stage's elementwise passes.
 ERFCX_POWERS = (
-    0.37853741692924037, 0.42218758361344405, 0.16940759095443786, 0.032993429477886825,
-    -0.0016702444036032253, -0.001665364364923782, 0.00013358426068439398, 0.00010054187595134,
-    -2.270012274806429e-05, -4.271001951442905e-06, 2.8380575107129762e-06, -2.826535382518385e-07,
-    -1.9828275415751026e-07, 8.69658629233671e-08, -6.553500648999119e-09, -7.810230935343731e-09,
-    3.3232329003093155e-09, -4.861777166637482e-11, -2.4477907042830466e-10, 4.5848868450061715e-11,
-    -1.745256090475382e-11,
+    0.3785374169229589, 0.4221875834847566, 0.16940759143822548, 0.032993433491487534,
+    -0.0016702503583069929, -0.0016653997407272544, 0.0001336107658730136, 0.00010067501613546106,
+    -2.275310710298731e-05, -4.51605191642905e-06, 2.887704941186171e-06, -6.014941960088369e-08,
+    -2.1949716314984543e-07,
 )
 
 
 def erf(x: torch.Tensor) -> torch.Tensor:
     """erf in the precision of `x`, from Exp, Div and polynomial arithmetic only."""
     z = x.abs().clamp(max=ERF_TOP)
-    s = (2.0 * (2.0 / (2.0 + z)) - (1.0 + _T_LOW)) / (1.0 - _T_LOW)
-    erfcx = torch.full_like(z, ERFCX_POWERS[-1])
-    for power in reversed(ERFCX_POWERS[:-1]):
+    s = (2.0 / (2.0 + z)) * _S_SCALE + _S_SHIFT
+    erfcx = s * ERFCX_POWERS[-1] + ERFCX_POWERS[-2]
+    for power in reversed(ERFCX_POWERS[:-2]):
         erfcx = erfcx * s + power
     return torch.sign(x) * (1.0 - torch.exp(-z * z) * erfcx)
 

@@ -4,9 +4,10 @@ keyword defaults all read them from here, so a default is changed once."""
 from __future__ import annotations
 
 # --- sampling (recad generate / interpolate / evaluate --generate, Blender preferences) ------
-#: PNDM at 10 steps matched PNDM at 25 within its run-to-run spread on the Fusion 360
-#: validation split, at twice the speed (`recad bench samplers`, docs/benchmarks.md#samplers).
-STEPS = 10
+#: The sketch stage's PNDM steps: 10 matched 25 within the run-to-run spread on the Fusion 360
+#: validation split (docs/benchmarks.md#samplers), and 8 matched 10 there with a lower MMD on
+#: two generated sets, for a fifth fewer sketch network calls (docs/results.md#sketch-sampling-steps).
+STEPS = 8
 #: The box stage's own steps: at 10 its layouts were measurably further from real ones than at
 #: 30, which takes about 15% longer per part from noise than 10 (docs/results.md#box-sampling-steps,
 #: docs/benchmarks.md#generation).

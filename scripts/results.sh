@@ -15,7 +15,8 @@ OUT=out/results
 FUSION360=${FUSION360:-../shared/data/fusion360_build123d}
 COUNT=${COUNT:-5700}   # generated parts per row, so that each run draws its own PER_RUN of them:
 PER_RUN=${PER_RUN:-1900}  # at least 3x the 633 test parts (one seed's 1,900 alone hide the spread between sets)
-STEPS=${STEPS:-10}     # PNDM steps of the table's rows (the sampler table compares them)
+# STEPS: sketch PNDM steps of the table's rows (unset: recad's default; the sampler table compares them)
+steps=(${STEPS:+--steps "$STEPS"})
 BREP=${BREP:-300}      # Valid (B-rep) from the first BREP parts of each row (about 0.1 s a part)
 mkdir -p "$OUT"
 [ -f data/fusion360/import_report.json ] || "$R" data import-fusion360 "$FUSION360" --out data/fusion360 --workers 2
@@ -27,13 +28,13 @@ fi
 rows=()
 for model in fusion360 procedural; do
     for mode in retrieval contour; do
-        "$R" generate --model "$model" --mode "$mode" --count "$COUNT" --seed 0 --steps "$STEPS" \
+        "$R" generate --model "$model" --mode "$mode" --count "$COUNT" --seed 0 "${steps[@]}" \
             --format json --out "$OUT/$model-$mode" --resume
         rows+=(--generated "$model, $mode=$OUT/$model-$mode")
     done
 done
 # the one-piece share without the rule
-"$R" generate --model fusion360 --allow-pieces --count "$COUNT" --seed 0 --steps "$STEPS" --format json \
+"$R" generate --model fusion360 --allow-pieces --count "$COUNT" --seed 0 "${steps[@]}" --format json \
     --out "$OUT/fusion360-pieces" --resume
 rows+=(--generated "fusion360, retrieval, --allow-pieces=$OUT/fusion360-pieces")
 "$R" evaluate "${rows[@]}" "${refs[@]}" --train data/fusion360/train --baselines --n-gen "$PER_RUN" \

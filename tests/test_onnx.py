@@ -28,7 +28,8 @@ from recad_core.generation.networks import box_float64
 from recad_core.generation.networks.onnx_export import export_onnx, graph_bytes
 from recad_core.generation.networks.sketch_vae import decode_values
 from recad_core.generation.networks.torch_networks import TorchNetworks
-from recad_core.generation.onnx_networks import BOX_SETS_PER_RUN, GRAPHS, OnnxNetworks, export_command, index_entry, sha256
+from recad_core.generation.onnx_networks import (BOX_SETS_PER_RUN, GRAPHS, OnnxNetworks, export_command, index_entry,
+                                                  sha256)
 from recad_core.generation.pipeline import INDEX_FILE, NETWORKS, RecadPipeline, read_index
 from recad_core.options import Conditioning, Sampling
 

@@ -29,7 +29,7 @@ _S_SCALE, _S_SHIFT = 2.0 / (1.0 - _T_LOW), -(1.0 + _T_LOW) / (1.0 - _T_LOW)
 #: evenly spaced z, reference math.erfc), converted to powers of s: erf = 1 - exp(-z^2) erfcx
 #: is then within 1e-10 of math.erf everywhere (tests/test_onnx.py checks it), 700 times
 #: finer than float32's rounding at 1, the precision the network was trained in. Degree 20
-#: would reach float64's 4e-15, at two thirds more of the box stage's elementwise passes.
+#: reaches float64's 4e-15 with two thirds more multiply-adds, each a pass over the activations.
 ERFCX_POWERS = (
     0.3785374169229589, 0.4221875834847566, 0.16940759143822548, 0.032993433491487534,
     -0.0016702503583069929, -0.0016653997407272544, 0.0001336107658730136, 0.00010067501613546106,

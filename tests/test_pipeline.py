@@ -196,6 +196,16 @@ def test_a_number_of_extrusions_draws_kinds_from_training_parts_of_that_size(pip
 
 # --- options as values -------------------------------------------------------------------
 
+def test_the_boxes_take_box_steps_and_the_sketches_take_steps(pipeline, monkeypatch):
+    timesteps = {"box_eps": set(), "sketch_eps": set()}  # each network's, over every call (DDIM: one a step)
+    for name, seen in timesteps.items():
+        network = getattr(pipeline.networks, name)
+        monkeypatch.setattr(pipeline.networks, name,
+                            lambda x, c, t, network=network, seen=seen: seen.update(t.tolist()) or network(x, c, t))
+    pipeline.generate(count=2, seed=0, sampling=Sampling(steps=2, box_steps=5, sampler="ddim"))
+    assert len(timesteps["box_eps"]) == 5 and len(timesteps["sketch_eps"]) == 2
+
+
 def test_sampling_options_round_trip_and_refuse_bad_values():
     sampling = Sampling(steps=7, box_steps=9, sampler="ddpm", mode="contour",
                         guidance=parse_guidance("z:union,x:subtract"), batch_size=3, allow_pieces=True,

@@ -196,8 +196,8 @@ class OnnxNetworks:
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
         """In runs of at most `BOX_SETS_PER_RUN` sets (each set's noise is computed on its own,
         so the numbers are the same as in one run)."""
-        return np.concatenate([self._run("box_denoiser", x[i:i + BOX_SETS_PER_RUN], guide[i:i + BOX_SETS_PER_RUN],
-                                         t[i:i + BOX_SETS_PER_RUN]) for i in range(0, len(x), BOX_SETS_PER_RUN)])
+        runs = (slice(i, i + BOX_SETS_PER_RUN) for i in range(0, len(x), BOX_SETS_PER_RUN))
+        return np.concatenate([self._run("box_denoiser", x[run], guide[run], t[run]) for run in runs])
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
         return self._run("sketch_denoiser", x, boxes, t)

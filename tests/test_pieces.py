@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from recad_core.part.curves import Profile
-from recad_core.geometry.pieces import (NOT_FILLED, PIECES, PieceRule, fills_face, fit_to_sketch, material_bounds,
-                               one_piece, piece_count, union_groups)
+from recad_core.geometry.pieces import (NOT_FILLED, PIECES, PieceRule, fills_face, fit_to_sketch, in_proportion,
+                               material_bounds, one_piece, piece_count, union_groups)
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.solid import build_solid
 
-from helpers import N, box, full_sketch, model_of, rect_loop
+from helpers import N, box, circle_loop, full_sketch, model_of, rect_loop
 
 
 def raster_with(rows: slice, cols: slice) -> Sketch:
@@ -92,6 +92,42 @@ def test_a_vector_box_is_fitted_without_stretching_its_profiles():
     after = build_solid(model_of((fitted.box, fitted.sketch))).manifold
     assert after.volume() == pytest.approx(before.volume(), rel=1e-6)
     np.testing.assert_allclose(after.bounding_box(), before.bounding_box(), atol=1e-6)
+
+
+def disc() -> Sketch:
+    return Sketch.from_profiles([Profile(circle_loop(0.5, 0.5, 0.5))], (1.0, 1.0))
+
+
+def test_a_circle_on_a_face_of_another_aspect_gets_a_square_face_of_the_same_area_and_centre():
+    b = box((-1, -0.5, 0), (1, 0, 1))  # face 2 x 0.5 about (0, -0.25)
+    fitted = fit_to_sketch(b, disc(), 0.01)
+    np.testing.assert_allclose(fitted.box.min, (-0.5, -0.75, 0))
+    np.testing.assert_allclose(fitted.box.max, (0.5, 0.25, 1))
+    solid = build_solid(model_of((fitted.box, fitted.sketch))).manifold
+    np.testing.assert_allclose(solid.bounding_box(), (-0.5, -0.75, 0, 0.5, 0.25, 1), atol=1e-6)  # round, 1 across
+
+
+def test_a_sketch_without_round_curves_keeps_the_face_it_fills():
+    b = box((-1, -0.5, 0), (1, 0, 1))
+    square = Sketch.from_profiles([Profile(rect_loop(0.0, 0.0, 1.0, 1.0))], (1.0, 1.0))
+    assert not square.has_round_curves and disc().has_round_curves
+    assert in_proportion(b, square, 0.01) == b
+    assert in_proportion(b, full_sketch(), 0.01) == b  # a raster: no frame of its own
+
+
+def test_a_proportioned_face_stays_inside_the_normalized_range():
+    near_the_side = in_proportion(box((0.6, -1, 0), (1, 1, 1)), disc(), 0.01)  # 0.4 x 2 at the +x side
+    side = np.sqrt(0.4 * 2)
+    np.testing.assert_allclose(near_the_side.min, (1 - side, -side / 2, 0))
+    np.testing.assert_allclose(near_the_side.max, (1, side / 2, 1))
+    slot = Sketch.from_profiles([Profile(circle_loop(0.05, 0.05, 0.05))], (0.1, 0.1))
+    wide = Sketch.from_profiles([Profile(circle_loop(0.5, 0.05, 0.05))], (1.0, 0.1))
+    assert wide.has_round_curves and slot.frame == (0.1, 0.1)
+    # the face of equal area would be 6.3 long: the largest face of the aspect inside the box
+    fitted = in_proportion(box((-1, -1, 0), (1, 1, 1)), wide, 0.01)
+    np.testing.assert_allclose(fitted.min, (-1, -0.1, 0))
+    np.testing.assert_allclose(fitted.max, (1, 0.1, 1))
+    assert in_proportion(box((-1, -1, 0), (1, 1, 1)), wide, 0.5) is None  # thinner than the minimum
 
 
 def test_a_fitted_face_thinner_than_the_minimum_is_no_extrusion():

@@ -119,19 +119,44 @@ def _reaches_all_sides(bounds: tuple[float, float, float, float]) -> bool:
     return max(u0, v0) <= REACH_TOLERANCE and min(u1, v1) >= 1.0 - REACH_TOLERANCE
 
 
+def in_proportion(box: ExtrusionBox, sketch: Sketch, min_size: float) -> ExtrusionBox | None:
+    """`box` with its face given the aspect of the sketch's frame where the sketch has round
+    curves (`Sketch.has_round_curves`), about the face's centre and with its area, moved back
+    inside [-1, 1] (where a side would be longer than 2: the largest face of that aspect
+    inside the given one); other boxes as they are; None when the face ends up thinner than
+    `min_size`. A real sketch's frame has its face's aspect, so a sampled box and a retrieved
+    sketch that disagree would otherwise extrude a circle as an elliptic cylinder."""
+    if not sketch.has_round_curves:
+        return box
+    fu0, fu1, fv0, fv1 = box.face_bounds
+    w, h = sketch.frame
+    scale = np.sqrt((fu1 - fu0) * (fv1 - fv0) / (w * h))
+    if scale * max(w, h) > 2.0:
+        scale = min((fu1 - fu0) / w, (fv1 - fv0) / h)
+    sizes = np.array([w * scale, h * scale])
+    if sizes.min() < min_size:
+        return None
+    centres = np.clip([(fu0 + fu1) / 2, (fv0 + fv1) / 2], -1.0 + sizes / 2, 1.0 - sizes / 2)
+    lo, hi = np.array(box.min, float), np.array(box.max, float)
+    u, v, _ = box.direction.frame
+    lo[[u, v]], hi[[u, v]] = centres - sizes / 2, centres + sizes / 2
+    return ExtrusionBox(tuple(lo), tuple(hi), box.direction, box.op)
+
+
 def fit_to_sketch(box: ExtrusionBox, sketch: Sketch, min_size: float) -> Extrusion | None:
     """The extrusion with its box shrunk on the face to the sketch's material (the height
-    is kept) and the sketch re-expressed in it, so the box is the extrusion's true extent;
-    None when the sketch is empty, the fitted face is thinner than `min_size`, its profiles
-    reach past its material (`_cropped_sketch`), or a raster crop still leaves a side after
-    FIT_ROUNDS."""
+    is kept) and the sketch re-expressed in it, so the box is the extrusion's true extent,
+    then put in the sketch's proportions (`in_proportion`); None when the sketch is empty,
+    the fitted face is thinner than `min_size`, its profiles reach past its material
+    (`_cropped_sketch`), or a raster crop still leaves a side after FIT_ROUNDS."""
     for _ in range(FIT_ROUNDS + 1):
         section = unit_cross_section(sketch)
         if section.is_empty():
             return None
         bounds = section.bounds()
         if _reaches_all_sides(bounds):
-            return Extrusion(box, sketch)
+            proportioned = in_proportion(box, sketch, min_size)
+            return Extrusion(proportioned, sketch) if proportioned is not None else None
         u0, v0, u1, v1 = bounds
         fu0, fu1, fv0, fv1 = box.face_bounds
         lo, hi = np.array(box.min, float), np.array(box.max, float)

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import ValidationError
 from ..fields import finite_floats
 from . import raster as rasters
-from .curves import Profile
+from .curves import Line, Profile
 
 #: The sketch resolution the learned model works at (the paper's 32x32).
 MODEL_RESOLUTION = 32
@@ -98,6 +98,12 @@ class Sketch:
     @property
     def finest_raster(self) -> np.ndarray:
         return self.raster if self.raster_hi is None else self.raster_hi
+
+    @property
+    def has_round_curves(self) -> bool:
+        """Whether a profile has an arc or a circle: such a sketch keeps its shape only on a
+        face of its frame's aspect (elsewhere a circle becomes an ellipse)."""
+        return any(not isinstance(c, Line) for p in self.profiles for loop in p.loops() for c in loop.curves)
 
     def unit_polygons(self) -> list[list[np.ndarray]]:
         return unit_polygons(self.profiles, self.frame)

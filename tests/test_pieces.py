@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from recad_core.part.curves import Profile
+from recad_core.part.curves import Arc, Line, Loop, Profile
 from recad_core.geometry.pieces import (NOT_FILLED, PIECES, PieceRule, fills_face, fit_to_sketch, in_proportion,
                                material_bounds, one_piece, piece_count, union_groups)
 from recad_core.part.sketch import Sketch
@@ -120,14 +120,14 @@ def test_a_proportioned_face_stays_inside_the_normalized_range():
     side = np.sqrt(0.4 * 2)
     np.testing.assert_allclose(near_the_side.min, (1 - side, -side / 2, 0))
     np.testing.assert_allclose(near_the_side.max, (1, side / 2, 1))
-    slot = Sketch.from_profiles([Profile(circle_loop(0.05, 0.05, 0.05))], (0.1, 0.1))
-    wide = Sketch.from_profiles([Profile(circle_loop(0.5, 0.05, 0.05))], (1.0, 0.1))
-    assert wide.has_round_curves and slot.frame == (0.1, 0.1)
-    # the face of equal area would be 6.3 long: the largest face of the aspect inside the box
-    fitted = in_proportion(box((-1, -1, 0), (1, 1, 1)), wide, 0.01)
+    slot = Sketch.from_profiles([Profile(Loop((Line((0.05, 0.0), (0.95, 0.0)), Arc((0.95, 0.0), (1.0, 0.05), (0.95, 0.1)),
+                                               Line((0.95, 0.1), (0.05, 0.1)), Arc((0.05, 0.1), (0.0, 0.05), (0.05, 0.0)))))],
+                                (1.0, 0.1))
+    # on a 2 x 2 face, the face of equal area would be 6.3 long: the largest one of the slot's aspect inside it
+    fitted = in_proportion(box((-1, -1, 0), (1, 1, 1)), slot, 0.01)
     np.testing.assert_allclose(fitted.min, (-1, -0.1, 0))
     np.testing.assert_allclose(fitted.max, (1, 0.1, 1))
-    assert in_proportion(box((-1, -1, 0), (1, 1, 1)), wide, 0.5) is None  # thinner than the minimum
+    assert in_proportion(box((-1, -1, 0), (1, 1, 1)), slot, 0.5) is None  # thinner than the minimum
 
 
 def test_a_fitted_face_thinner_than_the_minimum_is_no_extrusion():

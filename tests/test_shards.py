@@ -14,7 +14,7 @@ import pytest
 
 from recad_core.cli import main
 
-#: 22 models in 6 batches of 4 (the last of 2); with one candidate each, models 2, 3 and 11 of
+#: 22 models in 6 batches of 4 (the last of 2); with one candidate each, models 0, 2, 3, 4 and 11 of
 #: seed 0 get no part, so failures and the candidates' records are merged too.
 RUN = ("--model", "procedural", "--count", "22", "--seed", "0", "--steps", "2", "--box-steps", "2", "--batch-size", "4",
        "--max-candidates", "1")
@@ -60,7 +60,7 @@ def single_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
     out = tmp_path_factory.mktemp("single")
     assert main(["generate", *RUN, "--out", str(out)]) == 0
     made = files_of(out)
-    assert "2.recad.json" not in made and "4.recad.json" in made  # a failure, and parts beside it
+    assert "2.recad.json" not in made and "5.recad.json" in made  # a failure, and parts beside it
     return made
 
 
@@ -105,7 +105,7 @@ def test_shards_run_apart_and_copied_together_are_merged_by_merge_shards(capsys,
     assert "shard 2/3 not finished" in err
     shutil.copytree(apart[2], together, dirs_exist_ok=True)
     assert main(["merge-shards", str(together)]) == 0
-    assert "merged 3 shards: 19 of 22 models valid" in capsys.readouterr().out
+    assert "merged 3 shards: 17 of 22 models valid" in capsys.readouterr().out
     assert (together / "summary.json").read_bytes() == single["summary.json"]
 
 

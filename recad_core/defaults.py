@@ -101,6 +101,10 @@ TRAIN_CONTACT_MAPS = True
 #: New sketch denoisers see one frame per extrusion, not N_max slots with padding copies, so a
 #: part pays for the extrusions it has (models/sketch_denoiser.py).
 TRAIN_ITEM_FRAMES = True
+#: The coordinates new box denoisers denoise (generation/encoding.py, BOX_SPACES).
+TRAIN_BOX_SPACE = "corners"
+#: Whether new box denoisers see each box in its sketch frame (u, v, normal) or in world axes.
+TRAIN_LOCAL_FRAMES = False
 N_MAX = 6
 CHECKPOINT_EVERY = 500
 RETRIEVAL_MAX_ENTRIES = 8192

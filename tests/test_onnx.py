@@ -149,8 +149,8 @@ def test_the_float64_copy_leaves_the_trained_network_as_it_was(both) -> None:
 
 def test_the_configs_facts_are_torch_s(both) -> None:
     onnx, torch_nets = both
-    assert (onnx.n_max, onnx.latent_scale, onnx.guidance_histogram, onnx.device) == (
-        torch_nets.n_max, torch_nets.latent_scale, torch_nets.guidance_histogram, "cpu")
+    assert (onnx.n_max, onnx.latent_scale, onnx.guidance_histogram, onnx.box_space, onnx.device) == (
+        torch_nets.n_max, torch_nets.latent_scale, torch_nets.guidance_histogram, torch_nets.box_space, "cpu")
 
 
 # --- the same parts --------------------------------------------------------------------------

@@ -150,6 +150,28 @@ def test_sampling_with_everything_known_returns_the_known_values():
     assert np.array_equal(out, known)
 
 
+def test_a_denoiser_of_centres_and_log_sizes_samples_finite_boxes_and_keeps_given_ones_exactly(pipeline):
+    plate = np.array([-1, -1, -1, 1, 1, -0.8], np.float32)
+    space = enc.box_space_of(enc.CENTRE_LOG_SIZE, np.stack([plate, [-0.2, -0.2, -0.8, 0.2, 0.2, 1]]))
+    torch.manual_seed(0)
+    boxes = BoxDenoiser(n_max=4, width=16, layers=1, heads=2, feedforward=16, guidance_histogram=HIST, box_space=space)
+    nets = pipeline.networks
+    logsize = RecadPipeline(TorchNetworks(nets.vae, boxes, nets.sketch_denoiser), pipeline.retrieval,
+                            schedule=pipeline.schedule)
+    sources = [[0, 1, 2, 1], [2, 0, 1, 0]]
+    guide = np.array([[enc.guidance_vector(Direction.Z, Op.UNION)] * 4] * 2, np.float32)
+    known = np.zeros((2, 4, 6), np.float32)
+    mask = np.zeros((2, 4, 1), bool)
+    for b, source in enumerate(sources):
+        for slot, i in enumerate(source):
+            if i == 0:
+                known[b, slot], mask[b, slot] = plate, True
+    coords = logsize._sample_coords(guide, sources, Sampling(steps=5, box_steps=5), [np.random.default_rng(b) for b in range(2)],
+                                    known=known, mask=mask, n_given=1)
+    assert np.array_equal(coords[mask[..., 0]], known[mask[..., 0]])
+    assert np.isfinite(coords).all() and (coords[..., 3:] > coords[..., :3]).all()
+
+
 def test_samplers_refuse_unknown_kinds_and_zero_steps():
     schedule = Schedule.from_config(TRAIN_CONFIG)
     with pytest.raises(ValidationError, match="unknown sampler"):

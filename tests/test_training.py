@@ -305,6 +305,19 @@ def test_cli_trains_a_stage(data_dir: Path, tmp_path: Path, capsys: pytest.Captu
         parser().parse_args(["train", "boxes", "--data", "d", "--out", "o", "--seed", "-1"])
 
 
+def test_the_cli_trains_boxes_in_the_space_it_is_given_fitted_to_the_training_boxes(data_dir: Path,
+                                                                                      tmp_path: Path) -> None:
+    from recad_core.generation import encoding as enc
+
+    args = parser().parse_args(["train", "boxes", "--data", str(data_dir), "--out", str(tmp_path), "--steps", "2",
+                                "--batch-size", "4", "--box-space", "centre_log_size", "--local-frames"])
+    assert args.run(args) == 0
+    coords = np.array([enc.box_coords(e.box) for m in load_training_data(data_dir, 6).models for e in m.extrusions])
+    saved = json.loads((tmp_path / "box_denoiser" / "config.json").read_text())["box_space"]
+    assert saved == enc.box_space_of(enc.CENTRE_LOG_SIZE, coords, local=True)
+    assert saved["local"] and saved["size_std"] > 0
+
+
 TORCHRUN_SCRIPT = """
 import argparse, sys
 from recad_core.commands import train

@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 from .. import defaults
 from ..extras import require
+from ..generation.encoding import BOX_SPACES
 from ..hardware import DEVICES
 from ..training import STAGES
 
@@ -78,6 +79,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--item-frames", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_ITEM_FRAMES,
                    help="sketches: one frame per extrusion rather than N_max slots with padding copies (default: "
                         f"{'on' if defaults.TRAIN_ITEM_FRAMES else 'off'}; the procedural model was trained without)")
+    p.add_argument("--box-space", choices=BOX_SPACES, default=defaults.TRAIN_BOX_SPACE,
+                   help="boxes: the coordinates the denoiser works in, the paper's min and max corners or each "
+                        f"box's centre and log half-sizes (default: {defaults.TRAIN_BOX_SPACE})")
+    p.add_argument("--local-frames", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_LOCAL_FRAMES,
+                   help="boxes: give the denoiser each box in its sketch frame (u, v, then the extrusion "
+                        f"direction) rather than world x, y, z (default: {'on' if defaults.TRAIN_LOCAL_FRAMES else 'off'})")
     p.add_argument("--ema", action=argparse.BooleanOptionalAction, default=None,
                    help="save a moving average of the weights rather than the last step's (default per stage: "
                         f"{_per_stage({k: 'on' if v else 'off' for k, v in defaults.TRAIN_EMA.items()})})")
@@ -100,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
         # options left unset keep the stage's own default
         given = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("ema", args.ema))
                  if v is not None}
+        if args.stage == "boxes":
+            given.update(box_space=args.box_space, local_frames=args.local_frames)
         if args.stage == "sketches":
             given["network"] = {"contact_maps": args.contact_maps, "item_frames": args.item_frames}
         s = train(args.data, args.out, lr=args.lr, checkpoint_every=args.checkpoint_every, **given, **common)

@@ -40,16 +40,19 @@ class Networks(Protocol):
     """The three networks of a trained pipeline, and the facts of their configs the pipeline
     needs: slots per part (`n_max`), the sketch latents' scale, whether the sketch denoiser
     takes one frame per extrusion (`item_frames`) or every slot, the training histogram of
-    (direction, op) sets and the device they run on."""
+    (direction, op) sets, the box denoiser's coordinate space (`encoding.box_space_of`;
+    None: corners) and the device they run on."""
 
     n_max: int
     latent_scale: float
     item_frames: bool
     guidance_histogram: list
+    box_space: dict | None
     device: str
 
     def box_eps(self, x: np.ndarray, guide: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Noisy boxes (B, N, 6), guidance (B, N, 5), timesteps (B,) -> predicted noise (B, N, 6)."""
+        """Noisy boxes (B, N, 6) in `box_space`, guidance (B, N, 5), timesteps (B,) -> predicted
+        noise (B, N, 6)."""
 
     def sketch_eps(self, x: np.ndarray, boxes: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Noisy latents (B, F, 3, 4, 4), boxes E (B, F, 11), timesteps (B,) -> predicted noise;

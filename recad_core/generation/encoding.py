@@ -10,9 +10,11 @@ extrusions unions first, then subtracts.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from ..part.boxes import Direction, ExtrusionBox, Op
+from ..part.boxes import LIMIT, Direction, ExtrusionBox, Op
 from ..part.model import CADModel
 
 DIRECTIONS = (Direction.X, Direction.Y, Direction.Z)
@@ -38,6 +40,99 @@ def guidance_of(g: np.ndarray) -> tuple[Direction, Op]:
 
 def box_coords(box: ExtrusionBox) -> np.ndarray:
     return np.array([*box.min, *box.max], np.float32)
+
+
+#: The box denoiser's coordinate spaces: the paper's corners E_c (min, max), or each box's
+#: centre and its half-sizes (centre_size) or their logarithms (centre_log_size), the sizes
+#: standardized by the training boxes' mean and spread (`box_space_of`). A thin plate is a
+#: small size in one coordinate there, rather than two corners that must move together. In
+#: local frames, each box's coordinates come in its sketch frame's order (u, v, normal;
+#: `Direction.frame`), so an extrusion's height is always the third size, whatever its
+#: direction. A BoxDenoiser config without `box_space` is corners in world axes.
+CORNERS, CENTRE_SIZE, CENTRE_LOG_SIZE = "corners", "centre_size", "centre_log_size"
+BOX_SPACES = (CORNERS, CENTRE_SIZE, CENTRE_LOG_SIZE)
+#: The smallest half-size a space of sizes holds, so a log stays finite and a box is never inverted.
+SIZE_FLOOR = 1e-3
+#: Per direction (DIRECTIONS order), the world coordinates of (min, max) in local frame order.
+_LOCAL_ORDER = np.array([[*d.frame, *(3 + axis for axis in d.frame)] for d in DIRECTIONS])
+_WORLD_ORDER = np.argsort(_LOCAL_ORDER, axis=1)
+
+
+def box_space_of(kind: str, coords: np.ndarray, *, local: bool = False) -> dict | None:
+    """The BoxDenoiser config entry for coordinate space `kind` (in local frames or world
+    axes), fitted to training corners (..., 6): None for corners in world axes; the sizes'
+    mean and standard deviation over all axes (augmentation permutes the axes, so they share
+    one) for the spaces of sizes."""
+    if kind not in BOX_SPACES:
+        raise ValueError(f"box space {kind!r}: expected one of {', '.join(BOX_SPACES)}")
+    if kind == CORNERS and not local:
+        return None
+    space = {"kind": kind, "local": local}
+    if kind != CORNERS:
+        sizes = _sizes(np.asarray(coords, np.float64), kind)
+        space.update(size_mean=float(sizes.mean()), size_std=float(sizes.std()))
+    return space
+
+
+def is_box_space(value) -> bool:
+    """Whether `value`, read from a saved config, is a `box_space_of` entry (None included)."""
+    if value is None:
+        return True
+    if not isinstance(value, dict) or value.get("kind") not in BOX_SPACES or not isinstance(value.get("local"), bool):
+        return False
+    return value["kind"] == CORNERS or (
+        all(isinstance(value.get(k), (int, float)) and np.isfinite(value[k]) for k in ("size_mean", "size_std"))
+        and value["size_std"] > 0)
+
+
+def _sizes(coords: np.ndarray, kind: str) -> np.ndarray:
+    half = np.maximum(np.abs(coords[..., 3:] - coords[..., :3]) / 2, SIZE_FLOOR)
+    return np.log(half) if kind == CENTRE_LOG_SIZE else half
+
+
+def _directions(guide: np.ndarray) -> np.ndarray:
+    return np.argmax(guide[..., :3], axis=-1)
+
+
+def to_box_space(coords: np.ndarray, guide: np.ndarray, space: dict | None) -> np.ndarray:
+    """Corners (..., 6) of boxes with guidance (..., 5) in the denoiser's space `space` (a
+    `box_space_of` entry)."""
+    if space is None:
+        return coords
+    if space["local"]:
+        coords = np.take_along_axis(coords, _LOCAL_ORDER[_directions(guide)], axis=-1)
+    if space["kind"] == CORNERS:
+        return coords
+    centre = (coords[..., :3] + coords[..., 3:]) / 2
+    sizes = (_sizes(coords, space["kind"]) - space["size_mean"]) / space["size_std"]
+    return np.concatenate([centre, sizes], axis=-1).astype(coords.dtype)
+
+
+def from_box_space(z: np.ndarray, guide: np.ndarray, space: dict | None) -> np.ndarray:
+    """Corners (..., 6) of boxes (..., 6) in the denoiser's space; half-sizes are clipped to
+    [SIZE_FLOOR, LIMIT], so a prediction far out at a noisy step stays a finite box."""
+    if space is None:
+        return z
+    corners = z
+    if space["kind"] != CORNERS:
+        log = space["kind"] == CENTRE_LOG_SIZE
+        sizes = np.clip(z[..., 3:] * space["size_std"] + space["size_mean"],
+                        *((np.log(SIZE_FLOOR), np.log(LIMIT)) if log else (SIZE_FLOOR, LIMIT)))
+        half = np.exp(sizes) if log else sizes
+        corners = np.concatenate([z[..., :3] - half, z[..., :3] + half], axis=-1).astype(z.dtype)
+    if space["local"]:
+        corners = np.take_along_axis(corners, _WORLD_ORDER[_directions(guide)], axis=-1)
+    return corners
+
+
+def moved_on_corners(z: np.ndarray, guide: np.ndarray, move: Callable[[np.ndarray], np.ndarray],
+                     space: dict | None) -> np.ndarray:
+    """Boxes z in the denoiser's space after `move` (corners -> corners) has acted on their
+    corners, as a change of z: boxes that `move` leaves alone stay exactly as they are."""
+    if space is None:
+        return move(z)
+    corners = from_box_space(z, guide, space)
+    return z + (to_box_space(move(corners), guide, space) - to_box_space(corners, guide, space))
 
 
 def padded_sources(n: int, n_max: int, rng: np.random.Generator) -> np.ndarray:

@@ -24,6 +24,7 @@ from ..errors import RecadFileError
 from ..part.recad_json import read_json
 from . import bundled
 from .backend import rasters_of
+from .encoding import is_box_space
 
 #: The folder of a pipeline that holds the graphs.
 ONNX_DIR = "onnx"
@@ -159,7 +160,8 @@ class OnnxNetworks:
     device = "cpu"
 
     def __init__(self, sessions: dict[str, ort.InferenceSession], *, n_max: int, latent_scale: float,
-                 guidance_histogram: list, item_frames: bool = False, threads: int = 0):
+                 guidance_histogram: list, item_frames: bool = False, box_space: dict | None = None,
+                 threads: int = 0):
         self.sessions = sessions
         self.input_types = {name: _input_types(name, session) for name, session in sessions.items()}
         self.threads = threads
@@ -167,6 +169,7 @@ class OnnxNetworks:
         self.latent_scale = latent_scale
         self.item_frames = item_frames
         self.guidance_histogram = guidance_histogram
+        self.box_space = box_space
 
     @classmethod
     def load(cls, root: Path, folders: dict[str, Path], entries: dict, *, threads: int = 0) -> "OnnxNetworks":
@@ -176,15 +179,17 @@ class OnnxNetworks:
         sketches = _config(folders["sketch_denoiser"], "sketch denoiser")
         n_max, scale, histogram = boxes.get("n_max"), sketches.get("latent_scale"), boxes.get("guidance_histogram")
         item_frames = sketches.get("item_frames", False)  # saved before the option: N_max slots
+        box_space = boxes.get("box_space")  # saved before the option: corners
         if not isinstance(n_max, int) or not isinstance(scale, (int, float)) or not isinstance(
-                histogram, (list, type(None))) or not isinstance(item_frames, bool):
+                histogram, (list, type(None))) or not isinstance(item_frames, bool) or not is_box_space(box_space):
             raise RecadFileError(f"{root}: the denoisers' configs need n_max (an integer), latent_scale (a number), "
-                                 f"guidance_histogram (a list or null) and item_frames (true or false, if given)")
+                                 f"guidance_histogram (a list or null), item_frames (true or false, if given) "
+                                 f"and box_space (null or a box space entry, if given)")
         options = session_options(threads)
         sessions = {name: _session(root / ONNX_DIR / f"{name}.onnx", checked_graph(root, name, entries.get(name)),
                                    options, graph) for name, graph in GRAPHS.items()}
         return cls(sessions, n_max=n_max, latent_scale=float(scale), guidance_histogram=histogram or [],
-                   item_frames=item_frames, threads=threads)
+                   item_frames=item_frames, box_space=box_space, threads=threads)
 
     def _run(self, name: str, *arrays: np.ndarray) -> np.ndarray:
         """Graph `name` on `arrays`, each given in the type its input declares (a box denoiser

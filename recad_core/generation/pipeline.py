@@ -248,15 +248,22 @@ class RecadPipeline:
                     taken[b, slot] = bool(is_union[b, slot])
             return taken
 
-        def connected(x0: np.ndarray) -> np.ndarray:
-            return pull_together(x0, unions(x0), movable, strength=sampling.connect)
+        space = self.networks.box_space
+
+        def connected(z0: np.ndarray) -> np.ndarray:
+            return enc.moved_on_corners(
+                z0, guide, lambda x0: pull_together(x0, unions(x0), movable, strength=sampling.connect), space)
 
         def eps(x: np.ndarray, t: np.ndarray) -> np.ndarray:
             e = self.networks.box_eps(x, guide, t)
             return steer(e, x, t, self.schedule, connected) if sampling.connect > 0 else e
 
-        coords = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler,
-                        steps=sampling.box_steps, schedule=self.schedule, known=known, known_mask=mask)
+        z = sample(eps, (guide.shape[0], self.n_max, enc.COORDS), rngs, kind=sampling.sampler, steps=sampling.box_steps,
+                   schedule=self.schedule, known=None if known is None else enc.to_box_space(known, guide, space),
+                   known_mask=mask)
+        coords = enc.from_box_space(z, guide, space)
+        if known is not None:  # given boxes come out exactly as given, not through the round trip
+            coords = np.where(mask, known, coords)
         if sampling.align > 0:
             coords = align_axes(coords, guide, movable, sampling.align)
         if sampling.connect == 0:

@@ -106,19 +106,25 @@ def train_boxes(data_dir: str | Path, out_dir: str | Path, *, steps: int = defau
                 batch_size: int = defaults.TRAIN_BATCH["boxes"], lr: float = defaults.TRAIN_LR, seed: int = defaults.SEED, device: str = defaults.DEVICE,
                 n_max: int = defaults.N_MAX, checkpoint_every: int = defaults.CHECKPOINT_EVERY,
                 network: Mapping[str, Any] | None = None, progress: bool = True, augment: bool = False,
-                one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["boxes"]) -> dict:
-    """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) given E_g (B, n_max, 5); the
-    dataset's guidance histogram goes into its config. Saved to OUT/box_denoiser."""
+                one_piece_only: bool = False, ema: bool = defaults.TRAIN_EMA["boxes"],
+                box_space: str = defaults.TRAIN_BOX_SPACE, local_frames: bool = defaults.TRAIN_LOCAL_FRAMES) -> dict:
+    """Stage 1, the box denoiser: noise on E_c (B, n_max, 6) in the coordinate space
+    `box_space` (`encoding.BOX_SPACES`; in each box's sketch frame with `local_frames`),
+    given E_g (B, n_max, 5). The dataset's guidance histogram and the space, fitted to its
+    boxes, go into its config. Saved to OUT/box_denoiser."""
     out, data, dev = Path(out_dir), load_training_data(data_dir, n_max, augment=augment, one_piece_only=one_piece_only), resolve_device(device)
     histogram, scheduler = guidance_histogram(data.models), _schedule(out)
+    space = enc.box_space_of(box_space, np.array([enc.box_coords(e.box) for m in data.models for e in m.extrusions]),
+                             local=local_frames)
 
     def loss_fn(model, batch, generator):
         guide = batch["guide"].to(dev)
         denoise = lambda x, t: model(x.to(dev), guide, t.to(dev)).to(x.device)  # noqa: E731
-        return ddpm_loss(denoise, batch["coords"], scheduler, generator), {}
+        x0 = torch.from_numpy(enc.to_box_space(batch["coords"].numpy(), batch["guide"].numpy(), space))
+        return ddpm_loss(denoise, x0, scheduler, generator), {}
 
     summary = train(RunConfig("boxes", out, steps, batch_size, lr, seed, device, checkpoint_every, progress, ema),
-                    lambda: BoxDenoiser(n_max=n_max, guidance_histogram=histogram, **(network or {})), loss_fn,
+                    lambda: BoxDenoiser(n_max=n_max, guidance_histogram=histogram, box_space=space, **(network or {})), loss_fn,
                     box_set_batches(data, batch_size, seed), lambda model: model.save_pretrained(out / BOX_DIR))
     _finish(out, scheduler)
     return {**summary, **data.counts(), "model": str(out / BOX_DIR)}

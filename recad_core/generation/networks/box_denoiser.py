@@ -23,11 +23,12 @@ def mlp(inputs: int, width: int) -> nn.Sequential:
 class BoxDenoiser(ModelMixin, ConfigMixin):
     """`n_max` (the set size) and `guidance_histogram` (the training data's (direction, op)
     sets with their counts: [[count, [[direction, op], ...]], ...], sampled for E_g) are
-    part of the saved config, so a trained model carries what sampling needs."""
+    part of the saved config, so a trained model carries what sampling needs, as is
+    `box_space`, the coordinates it denoises (`encoding.box_space_of`; None: corners)."""
 
     @register_to_config
     def __init__(self, n_max: int = defaults.N_MAX, width: int = 128, layers: int = 4, heads: int = 4, feedforward: int = 256,
-                 guidance_histogram: list | None = None):
+                 guidance_histogram: list | None = None, box_space: dict | None = None):
         super().__init__()
         self.coords_in = mlp(COORDS, width)
         self.guide_in = mlp(GUIDES, width)

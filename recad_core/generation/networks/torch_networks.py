@@ -16,6 +16,7 @@ from .box_denoiser import BoxDenoiser
 from .box_float64 import float64_copy
 from .sketch_denoiser import SketchDenoiser
 from ..backend import rasters_of
+from ..encoding import is_box_space
 from .sketch_vae import decode_values, encode_mean
 
 
@@ -45,6 +46,10 @@ class TorchNetworks:
         self.latent_scale = float(sketch_denoiser.config.latent_scale)
         self.item_frames = bool(getattr(sketch_denoiser.config, "item_frames", False))
         self.guidance_histogram = box_denoiser.config.guidance_histogram or []
+        self.box_space = getattr(box_denoiser.config, "box_space", None)  # saved before the option: corners
+        if not is_box_space(self.box_space):
+            raise RecadFileError(f"box denoiser config: box_space must be null or a box space entry (encoding.box_space_of), "
+                                 f"got {self.box_space!r:.80}")
 
     @classmethod
     def load(cls, *, vae: Path, box_denoiser: Path, sketch_denoiser: Path,

@@ -293,14 +293,15 @@ def test_a_saved_pipeline_has_an_index_and_its_noise_schedule(pipeline, tmp_path
 
 
 @pytest.mark.parametrize("case", ["no index", "foreign folder", "old version", "component gone", "n_max differs",
-                                  "schedule broken"])
+                                  "schedule broken", "box space broken"])
 def test_an_old_or_foreign_folder_is_a_clear_error(pipeline, tmp_path, case):
     root = tmp_path / "p"
     pipeline.save_pretrained(root)
     index_path = root / INDEX_FILE
     index = json.loads(index_path.read_text())
     expected = {"no index": f"no {INDEX_FILE}", "foreign folder": "none of vae", "old version": "version 0",
-                "component gone": "scheduler", "n_max differs": "n_max 9", "schedule broken": "noise schedule"}[case]
+                "component gone": "scheduler", "n_max differs": "n_max 9", "schedule broken": "noise schedule",
+                "box space broken": "box_space"}[case]
     if case == "no index":
         index_path.unlink()  # a folder saved before the index existed
     elif case == "foreign folder":
@@ -316,6 +317,9 @@ def test_an_old_or_foreign_folder_is_a_clear_error(pipeline, tmp_path, case):
     elif case == "schedule broken":
         (root / "scheduler" / "scheduler_config.json").write_text('{"_class_name": "DDPMScheduler", '
                                                                   '"beta_schedule": "wiggly"}')
+    elif case == "box space broken":
+        config_path = root / "box_denoiser" / "config.json"
+        config_path.write_text(json.dumps({**json.loads(config_path.read_text()), "box_space": {"kind": "polar"}}))
     with pytest.raises(RecadFileError, match=expected):
         RecadPipeline.from_pretrained(root)
 

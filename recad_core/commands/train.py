@@ -80,8 +80,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                    help="sketches: one frame per extrusion rather than N_max slots with padding copies (default: "
                         f"{'on' if defaults.TRAIN_ITEM_FRAMES else 'off'}; the procedural model was trained without)")
     p.add_argument("--box-space", choices=BOX_SPACES, default=defaults.TRAIN_BOX_SPACE,
-                   help="boxes: the coordinates the denoiser works in, the paper's min and max corners or each "
-                        f"box's centre and log half-sizes (default: {defaults.TRAIN_BOX_SPACE})")
+                   help="boxes: the coordinates the denoiser works in: corners (the paper's min and max), or each "
+                        "box's centre and its half-sizes or their logarithms, standardized on the training boxes "
+                        f"(default: {defaults.TRAIN_BOX_SPACE})")
     p.add_argument("--local-frames", action=argparse.BooleanOptionalAction, default=defaults.TRAIN_LOCAL_FRAMES,
                    help="boxes: give the denoiser each box in its sketch frame (u, v, then the extrusion "
                         f"direction) rather than world x, y, z (default: {'on' if defaults.TRAIN_LOCAL_FRAMES else 'off'})")

@@ -48,8 +48,8 @@ class TorchNetworks:
         self.guidance_histogram = box_denoiser.config.guidance_histogram or []
         self.box_space = getattr(box_denoiser.config, "box_space", None)  # saved before the option: corners
         if not is_box_space(self.box_space):
-            raise RecadFileError(f"box denoiser config: box_space must be null or a box space entry (encoding.box_space_of), "
-                                 f"got {self.box_space!r:.80}")
+            raise RecadFileError(f"box denoiser config: box_space must be null or a box space entry "
+                                 f"(encoding.box_space_of), got {self.box_space!r:.80}")
 
     @classmethod
     def load(cls, *, vae: Path, box_denoiser: Path, sketch_denoiser: Path,

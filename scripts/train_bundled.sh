@@ -9,7 +9,8 @@
 # procedural trains on 20,000 synthesized parts (`recad data synth`); fusion360 on the train
 # split of the Fusion 360 Gallery parts as build123d scripts (`recad data import-fusion360`,
 # default FUSION360=../shared/data/fusion360_build123d; docs/fusion360.md says where the public
-# data lives), with --augment and --one-piece-only. The fusion360 weights are non-commercial
+# data lives), with --one-piece-only, and --augment for every stage but the boxes (the box
+# stage learns the orientations designers draw in: docs/model.md). The fusion360 weights are non-commercial
 # research only, like the data (recad_core/weights/fusion360/LICENSE).
 # The recipe (steps, batch sizes, learning rate, n_max) is `recad train`'s defaults
 # (recad_core/defaults.py, TRAIN_*); VAE_STEPS, BOX_STEPS or SKETCH_STEPS override one stage.
@@ -25,15 +26,16 @@ recad=.venv/bin/recad
 models=("$@")
 [ ${#models[@]} -gt 0 ] || models=(procedural fusion360)
 
-train_model() {  # NAME DATA [recad train flags...]
+train_model() {  # NAME DATA SKETCH_FLAGS [recad train flags...]: SKETCH_FLAGS for all but boxes
     local name=$1 data=$2 run=data/bundled/$1 weights=recad_core/weights/$1 began
-    shift 2
+    local sketch=($3)
+    shift 3
     began=$(date +%s)
     local common=(--data "$data" --out "$run" --seed "$SEED" --device "$DEVICE" "$@")
-    $recad train vae "${common[@]}" ${VAE_STEPS:+--steps "$VAE_STEPS"}
+    $recad train vae "${common[@]}" "${sketch[@]}" ${VAE_STEPS:+--steps "$VAE_STEPS"}
     $recad train boxes "${common[@]}" ${BOX_STEPS:+--steps "$BOX_STEPS"}
-    $recad train sketches "${common[@]}" ${SKETCH_STEPS:+--steps "$SKETCH_STEPS"}
-    $recad train retrieval "${common[@]}"
+    $recad train sketches "${common[@]}" "${sketch[@]}" ${SKETCH_STEPS:+--steps "$SKETCH_STEPS"}
+    $recad train retrieval "${common[@]}" "${sketch[@]}"
     # the last stage wrote the pipeline index and the ONNX graphs: RUN is a complete pipeline
     # folder; the weights folder keeps its licence files
     mkdir -p "$weights"
@@ -51,7 +53,7 @@ for name in "${models[@]}"; do
                 $recad data synth --count "$COUNT" --seed "$SEED" --out data/synth --workers 2
             # trained before contact maps, moving averages and item frames existed;
             # --no-contact-maps, --no-ema and --no-item-frames reproduce its weights
-            train_model procedural data/synth --no-contact-maps --no-ema --no-item-frames ;;
+            train_model procedural data/synth "" --no-contact-maps --no-ema --no-item-frames ;;
         fusion360)
             if [ ! -f data/fusion360/import_report.json ]; then
                 if [ ! -d "$FUSION360" ]; then
@@ -60,7 +62,7 @@ for name in "${models[@]}"; do
                 fi
                 $recad data import-fusion360 "$FUSION360" --out data/fusion360 --workers 2
             fi
-            train_model fusion360 data/fusion360/train --augment --one-piece-only ;;
+            train_model fusion360 data/fusion360/train "--augment" --one-piece-only ;;
         *) echo "unknown model $name: procedural or fusion360" >&2; exit 2 ;;
     esac
     echo "$name: $(( $(date +%s) - began )) s in all, data included"

@@ -9,11 +9,9 @@ import numpy as np
 import pytest
 from helpers import box, circle_loop, model_of, polygon_loop
 
-from recad_core.training.augment import SYMMETRIES, Symmetry, flip_raster, flip_sketch, transform_boxes
-from recad_core.part.boxes import ExtrusionBox
+from recad_core.training.augment import SYMMETRIES, flip_raster, flip_sketch, transform_boxes, transform_model
 from recad_core.part.curves import Arc, Line, Loop, Profile
-from recad_core.generation.encoding import DIRECTIONS, box_coords, encode_model, guidance_vector
-from recad_core.part.model import CADModel, Extrusion
+from recad_core.generation.encoding import encode_model
 from recad_core.part.recad_json import save
 from recad_core.part.sketch import Sketch
 from recad_core.geometry.validity import check_part
@@ -29,18 +27,6 @@ def l_bracket() -> object:
     boss = Sketch.from_profiles([Profile(polygon_loop([(0, 0), (1, 0), (0.2, 1)]))], (1.0, 1.0))
     return model_of((box((-1.0, -0.8, -0.5), (0.6, 0.4, -0.2), "z"), plate),
                     (box((0.1, -0.8, -0.2), (0.5, -0.4, 0.7), "z"), boss))
-
-
-def transform_model(model: CADModel, symmetry: Symmetry) -> CADModel:
-    """The whole part under the map: what `transform_boxes` and `flip_raster` mean for a model
-    (training moves only its arrays)."""
-    extrusions = []
-    for e in model.extrusions:
-        coords, guide, code = transform_boxes(box_coords(e.box).astype(float),
-                                              guidance_vector(e.box.direction, e.box.op), symmetry)
-        moved = ExtrusionBox(tuple(coords[:3]), tuple(coords[3:]), DIRECTIONS[int(np.argmax(guide[:3]))], e.box.op)
-        extrusions.append(Extrusion(moved, flip_sketch(e.sketch, int(code))))
-    return CADModel(tuple(extrusions), model.normalization, model.provenance, model.id)
 
 
 def test_there_are_24_distinct_symmetries() -> None:

@@ -11,12 +11,14 @@ orientation a user could lay out.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..generation.encoding import DIRECTIONS
+from ..generation.encoding import DIRECTIONS, box_coords, guidance_vector
+from ..part.boxes import ExtrusionBox
 from ..part.curves import Loop, Profile
+from ..part.model import CADModel, Extrusion
 from ..part.sketch import Sketch
 
 #: Raster flip codes 0..3: bit 0 mirrors u (the image's columns), bit 1 mirrors v (its rows).
@@ -49,6 +51,18 @@ def transform_boxes(coords: np.ndarray, guide: np.ndarray, symmetry: Symmetry) -
     guide = np.concatenate([np.roll(guide[..., :3], symmetry.shift, -1), guide[..., 3:]], -1)
     codes = np.array([symmetry.flip_code(d) for d in np.argmax(guide[..., :3], -1).ravel()], np.int64)
     return np.concatenate([lo, hi], -1).astype(coords.dtype), guide, codes.reshape(guide.shape[:-1])
+
+
+def transform_model(model: CADModel, symmetry: Symmetry) -> CADModel:
+    """The whole part under the map, the same solid moved (training moves only its arrays;
+    this is what they stand for, and a part laid out in another orientation)."""
+    extrusions = []
+    for e in model.extrusions:
+        coords, guide, code = transform_boxes(box_coords(e.box).astype(float),
+                                              guidance_vector(e.box.direction, e.box.op), symmetry)
+        moved = ExtrusionBox(tuple(coords[:3]), tuple(coords[3:]), DIRECTIONS[int(np.argmax(guide[:3]))], e.box.op)
+        extrusions.append(Extrusion(moved, flip_sketch(e.sketch, int(code))))
+    return replace(model, extrusions=tuple(extrusions))
 
 
 def flip_raster(raster: np.ndarray, code: int) -> np.ndarray:

@@ -50,4 +50,10 @@ done
     .venv/bin/python scripts/diagnose_stages.py real-boxes --train data/fusion360/train --out "$OUT/real-boxes" --count 1900
 "$R" evaluate --generated "real boxes, fusion360 sketches=$OUT/real-boxes" --reference "Fusion 360 test=data/fusion360/test" \
     --brep-limit "$BREP" --json "$OUT/real-boxes.json" | tee "$OUT/real-boxes.txt"
+for turn in "" --rotate; do  # completing the first box of each validation part, as drawn and turned
+    [ -d "$OUT/completion$turn/completed" ] || \
+        .venv/bin/python scripts/diagnose_stages.py completion --reference data/fusion360/val --out "$OUT/completion$turn" $turn
+    "$R" evaluate --generated "completed${turn:+, turned}=$OUT/completion$turn/completed" --reference "val${turn:+, turned}=$OUT/completion$turn/reference" \
+        --brep-limit 1 | tee "$OUT/completion$turn.txt"
+done
 "$R" preview "$OUT/fusion360-retrieval" --out docs/results-gallery.png --count 24 --columns 12 --size 128 --seed 1

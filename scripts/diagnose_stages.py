@@ -29,12 +29,12 @@ from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from recad_core import defaults
 
 from recad_core.part import recad_json
 from recad_core.part.boxes import Op
-import numpy as np
-
 from recad_core.generation.bundled import installed_folder
 from recad_core.generation.judge import Judge
 from recad_core.evaluation.evaluate import resample_baseline

@@ -74,7 +74,8 @@ def test_the_base_install_completes_interpolates_meshes_in_every_format_and_eval
     assert len(list((tmp_path / "i").glob("*.recad.json"))) == 3
     assert all(len(list((tmp_path / fmt).glob(f"*.{fmt}"))) == 6 for fmt in MESH_FORMATS)
     row = json.loads((tmp_path / "eval.json").read_text())["tables"][0]["rows"][0]
-    assert row["COV"] > 0 and row["Valid"] == 100.0
+    drawn = summary(parts)["candidates"]  # Valid is over every candidate the run drew, redrawn ones too
+    assert row["COV"] > 0 and row["Valid"] == pytest.approx(100 * (drawn["drawn"] - drawn["invalid"]) / drawn["drawn"])
 
 
 @pytest.mark.parametrize("args", [("generate", "--backend", "torch", "--count", "1"),

@@ -333,13 +333,22 @@ def test_torchrun_two_cpu_processes(data_dir: Path, tmp_path: Path) -> None:
     script = tmp_path / "train.py"
     script.write_text(TORCHRUN_SCRIPT)
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([str(torchrun), "--standalone", "--nproc_per_node=2", str(script), "train", "boxes",
-                           "--data", str(data_dir), "--out", str(out), "--steps", "4", "--batch-size", "8",
-                           "--checkpoint-every", "2"], env=env, cwd=tmp_path, capture_output=True, text=True,
-                          timeout=180)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.count("boxes: 4 steps") == 1 and "on 2 process(es)" in done.stdout
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+           "PYTHONFAULTHANDLER": "1"}
+    run = subprocess.Popen([str(torchrun), "--standalone", "--nproc_per_node=2", str(script), "train", "boxes",
+                            "--data", str(data_dir), "--out", str(out), "--steps", "4", "--batch-size", "8",
+                            "--checkpoint-every", "2"], env=env, cwd=tmp_path, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        stdout, stderr = run.communicate(timeout=180)
+    except subprocess.TimeoutExpired:
+        # A worker that hangs (twice in 2026-12-25's CI runs, after training had finished) is
+        # aborted, so that faulthandler prints where each of its threads stood.
+        subprocess.run(["pkill", "-ABRT", "-f", str(script)])
+        stdout, stderr = run.communicate(timeout=60)
+        pytest.fail(f"torchrun hung; its workers' stacks when aborted:\n{stderr[-12000:]}\n{stdout[-2000:]}")
+    assert run.returncode == 0, stderr[-3000:]
+    assert stdout.count("boxes: 4 steps") == 1 and "on 2 process(es)" in stdout
     assert [e["step"] for e in log(out, "boxes")] == [1, 2, 3, 4]
     assert (out / "box_denoiser" / "diffusion_pytorch_model.safetensors").is_file()
     assert torch.load(out / "checkpoints" / "boxes" / "step-00000004.pt", weights_only=True)["step"] == 4
